@@ -1,0 +1,236 @@
+"""Relaxation and trials: the public wrappers around the compiled integrator."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._kernels import BLOWUP, BUDGET, CONVERGED, kernels_for
+from ._scene import Scene
+from ._start import random_start, trial_rng
+
+__all__ = ["Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
+           "TimeStepError", "TIME_STEP_FRACTION"]
+
+#: Default time step as a fraction of the shortest contact period 2 pi / omega_max. The stiffest
+#: contact is a small disk on a wall (omega^2 = 4 eps_w / (m_s sigma_s^2 / 4) = 8 at eps_w = 2);
+#: 1/20 of its period keeps velocity Verlet's phase error near 0.4 % and far from its stability
+#: limit (omega dt = 2). See the benchmark's error-against-run-time table.
+TIME_STEP_FRACTION = 1.0 / 20.0
+#: Newton polish: tried once the largest force is below NEWTON_FORCE m_s g, every NEWTON_EVERY
+#: steps at most, with NEWTON_ITER iterations.
+NEWTON_FORCE = 1e-3
+NEWTON_EVERY = 200
+NEWTON_ITER = 12
+
+
+class TimeStepError(RuntimeError):
+    """The integration blew up (NaN or growing energy): the time step is too large."""
+
+
+def time_step(scene: Scene, fraction: float = TIME_STEP_FRACTION) -> float:
+    """Time step for a scene: ``fraction`` of the shortest contact period ``2 pi / omega_max``."""
+    return fraction * 2.0 * math.pi / scene.max_frequency
+
+
+@dataclass(frozen=True)
+class Deposition:
+    """Gravitational deposition (MODEL.md): a uniform start at rest, damped dynamics to fmax.
+
+    Parameters
+    ----------
+    max_steps : int
+        Step budget of one trial; a trial that exhausts it is returned unconverged.
+    time_step : float or None
+        ``None``: :func:`time_step` of the scene (the documented rule).
+    newton : bool
+        Finish with Newton's method on the contact network once forces are small.
+    """
+
+    max_steps: int = 2_000_000
+    time_step: float | None = None
+    newton: bool = True
+
+    name = "deposition"
+
+    def __post_init__(self):
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) \
+                or self.max_steps < 1:
+            raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        if self.time_step is not None and not (
+                isinstance(self.time_step, (int, float)) and 0 < self.time_step < math.inf):
+            raise ValueError(f"time_step must be a positive finite number or None, got {self.time_step!r}")
+
+    def to_dict(self) -> dict:
+        """Plain dict with the protocol's ``name`` and settings."""
+        return {"name": self.name, **dataclasses.asdict(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Deposition":
+        data = dict(data)
+        if data.pop("name", cls.name) != cls.name:
+            raise ValueError(f"protocol: not a {cls.name} protocol: {data!r}")
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class Relaxed:
+    """One relaxed packing.
+
+    Attributes
+    ----------
+    positions : numpy.ndarray
+        (n, 2) final positions.
+    converged : bool
+        Whether every net force fell below fmax within the step budget.
+    steps : int
+        Integration steps taken.
+    max_force : float
+        Largest net force (springs, walls, gravity) at the end.
+    """
+
+    positions: np.ndarray
+    converged: bool
+    steps: int
+    max_force: float
+
+
+@dataclass(frozen=True)
+class Trials:
+    """A batch of deposition trials: one row per trial index."""
+
+    trial: np.ndarray
+    positions: np.ndarray
+    converged: np.ndarray
+    max_force: np.ndarray
+    steps: np.ndarray
+
+
+def _check_positions(scene: Scene, positions) -> np.ndarray:
+    pos = np.array(positions, dtype=np.float64, copy=True)
+    if pos.shape != (scene.n, 2):
+        raise ValueError(f"positions must have shape ({scene.n}, 2), got {pos.shape}")
+    if not np.all(np.isfinite(pos)):
+        raise ValueError("positions must be finite")
+    return np.ascontiguousarray(pos)
+
+
+def _integrate(scene: Scene, pos: np.ndarray, protocol: Deposition) -> Relaxed:
+    k = kernels_for(scene)
+    vel = np.zeros_like(pos)
+    diam, mass = scene.diameters, scene.masses
+    dt = protocol.time_step or time_step(scene)
+    e0 = k.potential_energy(pos, diam, mass, scene.width, scene.gravity, scene.wall_energy)
+    energy_limit = e0 + 0.5 * abs(e0) + 1e-9
+    weight = scene.gravity if scene.has_gravity else 1.0
+    newton_force = NEWTON_FORCE * weight if protocol.newton else 0.0
+    status, steps, worst = k.integrate(
+        pos, vel, diam, mass, scene.width, scene.gravity, scene.wall_energy, scene.damping,
+        scene.fmax, dt, protocol.max_steps, energy_limit, newton_force, NEWTON_EVERY, NEWTON_ITER)
+    if status == BLOWUP:
+        raise TimeStepError(
+            f"time_step: the integration blew up after {steps} steps (energy grew past "
+            f"{energy_limit:.3g} or became NaN); dt = {dt:.3g} is too large for this scene, "
+            f"use a time step below {time_step(scene):.3g}")
+    return Relaxed(pos, status == CONVERGED, int(steps), math.sqrt(worst))
+
+
+def relax(scene: Scene, positions, protocol: Deposition | None = None) -> Relaxed:
+    """Damped dynamics from ``positions``, started at rest, to MODEL.md's stopping rule.
+
+    Parameters
+    ----------
+    scene : Scene
+    positions : array_like
+        (n, 2) start positions (overlaps allowed: they are pushed apart).
+    protocol : Deposition, optional
+        Step budget, time step and Newton finish; default ``Deposition()``.
+
+    Returns
+    -------
+    Relaxed
+
+    Raises
+    ------
+    TimeStepError
+        If the integration blows up (NaN or growing energy).
+    """
+    protocol = protocol or Deposition()
+    return _integrate(scene, _check_positions(scene, positions), protocol)
+
+
+def minimize(scene: Scene, positions, protocol: Deposition | None = None) -> Relaxed:
+    """Relax a packing that is already near balance: Newton first, the dynamics if that fails.
+
+    Used to follow a packing as a parameter (gamma) changes; same result type as :func:`relax`.
+    """
+    protocol = protocol or Deposition()
+    pos = _check_positions(scene, positions)
+    k = kernels_for(scene)
+    trial = pos.copy()
+    if k.newton(trial, scene.diameters, scene.masses, scene.width, scene.gravity,
+                scene.wall_energy, scene.fmax, 3 * NEWTON_ITER):
+        fc = np.empty_like(trial)
+        worst = k.conservative_forces(trial, scene.diameters, scene.masses, scene.width,
+                                      scene.gravity, scene.wall_energy, fc)
+        return Relaxed(trial, True, 0, math.sqrt(worst))
+    return _integrate(scene, pos, protocol)
+
+
+def _check_trials(trials) -> np.ndarray:
+    if isinstance(trials, range):
+        idx = np.arange(trials.start, trials.stop, trials.step, dtype=np.int64)
+    else:
+        idx = np.asarray(trials)
+        if idx.ndim != 1 or (idx.size and not np.issubdtype(idx.dtype, np.integer)):
+            raise ValueError("trials must be a range or a 1-d sequence of integer trial indices")
+        idx = idx.astype(np.int64)
+    if idx.size and idx.min() < 0:
+        raise ValueError("trials must be trial indices >= 0")
+    return idx
+
+
+def run_trials(scene: Scene, seed: int, trials, protocol: Deposition | None = None) -> Trials:
+    """Run deposition trials; trial k's start comes from the stream of ``(seed, k)`` alone.
+
+    Parameters
+    ----------
+    scene : Scene
+    seed : int
+        Campaign seed (>= 0).
+    trials : range or sequence of int
+        Trial indices. The result for trial k is bit-identical whatever range, batch, process
+        or worker runs it.
+    protocol : Deposition, optional
+        ``None`` is gravitational deposition with its defaults.
+
+    Returns
+    -------
+    Trials
+        A start that hit its attempt cap (less than 1 in 1e6) is an unconverged trial with NaN
+        positions, 0 steps and an infinite max_force: recorded, never dropped.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    protocol = protocol or Deposition()
+    if not isinstance(protocol, Deposition):
+        raise ValueError(f"protocol must be a Deposition (or None), got {type(protocol).__name__}")
+    idx = _check_trials(trials)
+    t = idx.size
+    positions = np.full((t, scene.n, 2), np.nan)
+    converged = np.zeros(t, dtype=bool)
+    max_force = np.full(t, np.inf)
+    steps = np.zeros(t, dtype=np.int64)
+    for row, k in enumerate(idx):
+        start = random_start(scene, trial_rng(seed, int(k)))
+        if start is None:
+            continue
+        res = _integrate(scene, start, protocol)
+        positions[row] = res.positions
+        converged[row] = res.converged
+        max_force[row] = res.max_force
+        steps[row] = res.steps
+    return Trials(idx, positions, converged, max_force, steps)

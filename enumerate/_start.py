@@ -1,0 +1,149 @@
+"""Uniform random starts: whole-configuration rejection (MODEL.md, protocol step 1)."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+from ._jit import jit
+import numpy as np
+
+__all__ = ["random_start", "acceptance_rate", "StartError", "trial_rng"]
+
+#: Pilot: seed, chunk of draws, draws at most, acceptances that end it early.
+PILOT_SEED = 20091215
+PILOT_CHUNK = 200_000
+PILOT_MAX_DRAWS = 20_000_000
+PILOT_TARGET_ACCEPTED = 400
+#: Scenes whose acceptance rate is below this are refused.
+MIN_ACCEPTANCE = 1e-6
+#: Cap on draws for one start, as a multiple of the expected number 1/p_low, where p_low is a
+#: lower bound on the rate. (1 - p)^(14/p) < exp(-14) < 1e-6: a start fails less than 1 in 1e6.
+CAP_MULTIPLE = 14.0
+
+
+class StartError(ValueError):
+    """A scene whose random start cannot be drawn at a workable rate."""
+
+
+@jit
+def _draw(rng, diam, width, height, out):
+    """One attempt: place all disks independently; True if no two overlap (early exit)."""
+    n = diam.shape[0]
+    for i in range(n):
+        a = 0.5 * diam[i]
+        x = a + (width - 2.0 * a) * rng.random()
+        y = a + (height - 2.0 * a) * rng.random()
+        for j in range(i):
+            s = a + 0.5 * diam[j]
+            dx = x - out[j, 0]
+            dy = y - out[j, 1]
+            if dx * dx + dy * dy < s * s:
+                return False
+        out[i, 0] = x
+        out[i, 1] = y
+    return True
+
+
+@jit
+def _sample(rng, diam, width, height, max_attempts, out):
+    """Draw until an attempt succeeds; returns the attempts used, or -1 past max_attempts."""
+    for k in range(1, max_attempts + 1):
+        if _draw(rng, diam, width, height, out):
+            return k
+    return -1
+
+
+@jit
+def _count(rng, diam, width, height, draws):
+    out = np.empty((diam.shape[0], 2))
+    accepted = 0
+    for _ in range(draws):
+        if _draw(rng, diam, width, height, out):
+            accepted += 1
+    return accepted
+
+
+def trial_rng(seed: int, *key: int) -> np.random.Generator:
+    """The random stream of trial ``key`` of a campaign with ``seed``, derived from them alone."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=key)))
+
+
+@functools.lru_cache(maxsize=256)
+def _pilot(diam_key: tuple, width: float, height: float) -> tuple[int, int]:
+    diam = np.array(diam_key)
+    rng = trial_rng(PILOT_SEED)
+    accepted = draws = 0
+    while draws < PILOT_MAX_DRAWS and accepted < PILOT_TARGET_ACCEPTED:
+        accepted += _count(rng, diam, width, height, PILOT_CHUNK)
+        draws += PILOT_CHUNK
+        if draws >= 2_000_000 and accepted == 0:
+            break  # already below 1.5e-6 at 95 %; no need to go on
+    return accepted, draws
+
+
+def acceptance_rate(scene) -> tuple[float, int]:
+    """Estimated acceptance rate of whole-configuration rejection, from a seeded pilot.
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    rate : float
+        Accepted over drawn configurations.
+    max_attempts : int
+        The cap on attempts for one start (``CAP_MULTIPLE`` over a lower bound on the rate).
+    """
+    accepted, draws = _pilot(tuple(scene.diameters), scene.width, scene.height)
+    rate = accepted / draws
+    if rate < MIN_ACCEPTANCE:
+        raise StartError(
+            f"height: the random start of this scene is accepted at a rate of {rate:.2g} "
+            f"(< {MIN_ACCEPTANCE:g}); a height of {_workable_height(scene):.4g} or more gives a "
+            f"workable rate")
+    low = rate * max(0.5, 1.0 - 3.0 / math.sqrt(accepted))
+    return rate, int(math.ceil(CAP_MULTIPLE / low))
+
+
+def _workable_height(scene) -> float:
+    height = scene.height
+    diam = tuple(scene.diameters)
+    for _ in range(60):
+        height *= 1.25
+        accepted, draws = _pilot(diam, scene.width, height)
+        if accepted / draws >= 1e-3:
+            break
+    return height
+
+
+def random_start(scene, rng: np.random.Generator) -> np.ndarray | None:
+    """A start drawn uniformly over non-overlapping configurations in the start box.
+
+    Every disk's centre lies in ``[d_i/2, width - d_i/2] x [d_i/2, height - d_i/2]``. Whole
+    configurations are drawn and rejected on any overlap (an attempt is abandoned at its first
+    overlap, which draws fewer numbers but accepts exactly the same configurations), so the
+    result is uniform over non-overlapping configurations, unlike re-drawing one disk.
+
+    Parameters
+    ----------
+    scene : Scene
+    rng : numpy.random.Generator
+        The stream to draw from (see :func:`trial_rng`).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Positions (n, 2); ``None`` if the start hit its cap of attempts (less than 1 in 1e6).
+
+    Raises
+    ------
+    StartError
+        If the scene's acceptance rate is below ``MIN_ACCEPTANCE``; the message names a height
+        with a workable rate.
+    """
+    _, cap = acceptance_rate(scene)
+    out = np.empty((scene.n, 2))
+    used = _sample(rng, scene.diameters, scene.width, scene.height, cap, out)
+    return out if used > 0 else None

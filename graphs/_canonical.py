@@ -1,0 +1,100 @@
+"""Exact canonical keys of coloured contact networks, from nauty's certificate (pynauty)."""
+
+from __future__ import annotations
+
+import networkx as nx
+import pynauty
+
+__all__ = ["canonical_key", "key_algorithm", "colour_classes"]
+
+
+def key_algorithm() -> str:
+    """The algorithm part of a key: nauty's certificate, named with the pynauty version."""
+    return f"nauty-{pynauty.__version__}"
+
+
+def _colour(graph: nx.Graph, node, mirror: bool) -> int:
+    data = graph.nodes[node]
+    if data.get("kind", "disk") == "disk":
+        species = int(data.get("species", 0))
+        if species not in (0, 1):
+            raise ValueError(f"node {node!r}: species must be 0 or 1, got {species!r}")
+        return species
+    if node == "bottom":
+        return 4
+    if node in ("left", "right"):
+        return 2 if mirror else (2 if node == "left" else 3)
+    raise ValueError(f"wall node {node!r}: must be 'left', 'right' or 'bottom'")
+
+
+def colour_classes(graph: nx.Graph, mirror: bool = True) -> list[list]:
+    """Nodes by colour: [small disks, large disks, left (or side) walls, right walls, bottom].
+
+    With ``mirror=True`` left and right walls share the third class and the fourth is empty.
+    Disks within a class are in sorted order of their labels.
+    """
+    classes: list[list] = [[], [], [], [], []]
+    for node in graph.nodes:
+        classes[_colour(graph, node, mirror)].append(node)
+    return [sorted(c, key=lambda v: (isinstance(v, str), str(v) if isinstance(v, str) else v))
+            for c in classes]
+
+
+def canonical_key(graph: nx.Graph, mirror: bool = True) -> str:
+    """Exact canonical key of a contact network, equal exactly for isomorphic networks.
+
+    Isomorphism keeps colours: disk species, and the walls (left and right share one colour with
+    ``mirror=True``, so a packing and its mirror image get one key). The key is
+    ``<algorithm>:<colour-class sizes>:<certificate>``: nauty's canonical adjacency matrix (in
+    hexadecimal) of the graph whose vertices are ordered by colour class, with the sizes of the
+    five classes (small, large, left or side, right, bottom). Equal certificates with equal class
+    sizes mean isomorphic graphs; it is not a hash that may collide.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        A network from :func:`contact_network` (node attribute ``kind`` "disk" with ``species``,
+        or a wall node named "left", "right" or "bottom").
+    mirror : bool
+        Identify a packing with its mirror image.
+
+    Returns
+    -------
+    str
+        ASCII key, stable across processes and machines for one pynauty version.
+
+    Examples
+    --------
+    A small disk on the floor between two large disks that touch the walls:
+
+    >>> import networkx as nx
+    >>> g = nx.Graph()
+    >>> g.add_node(0, kind="disk", species=0)
+    >>> g.add_nodes_from([1, 2], kind="disk", species=1)
+    >>> g.add_nodes_from(["left", "right", "bottom"], kind="wall")
+    >>> g.add_edges_from([(0, 1), (0, 2), (0, "bottom"), (1, "left"), (2, "right"),
+    ...                   (1, "bottom"), (2, "bottom")])
+    >>> canonical_key(g)  # doctest: +NORMALIZE_WHITESPACE
+    'nauty-2.8.8.1:1,2,2,0,1:00000000000000640000000000000094000000000000008c00000000000000400000000000000020000000000000\
+00e0'
+
+    Without the bond of disk 2 to the floor the network is no longer symmetric: its mirror image
+    has the same key only when left and right walls share a colour.
+
+    >>> g.remove_edge(2, "bottom")
+    >>> mirrored = nx.relabel_nodes(g, {"left": "right", "right": "left"})
+    >>> canonical_key(mirrored) == canonical_key(g)
+    True
+    >>> canonical_key(mirrored, mirror=False) == canonical_key(g, mirror=False)
+    False
+    """
+    classes = colour_classes(graph, mirror)
+    sizes = ",".join(str(len(c)) for c in classes)
+    order = [v for c in classes for v in c]
+    if not order:
+        return f"{key_algorithm()}:{sizes}:"
+    index = {v: k for k, v in enumerate(order)}
+    adjacency = {index[u]: sorted(index[v] for v in graph.adj[u] if v != u) for u in order}
+    nauty_graph = pynauty.Graph(len(order), directed=False, adjacency_dict=adjacency,
+                                vertex_coloring=[set(index[v] for v in c) for c in classes if c])
+    return f"{key_algorithm()}:{sizes}:{pynauty.certificate(nauty_graph).hex()}"

@@ -1,0 +1,240 @@
+"""Hessian, dynamical matrix, rattlers and the MS test (MODEL.md, "Mechanical stability")."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mspackings.enumerate import Scene
+from mspackings.enumerate._kernels import kernels_for
+
+__all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance",
+           "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK"]
+
+#: A disk with fewer than three contacts is a rattler when its weight in the zero modes exceeds this.
+RATTLER_WEIGHT = 1e-3
+#: Zero tolerance lambda_0 = max(ZERO_TOLERANCE_GAMMA gamma, ZERO_TOLERANCE_EPS eps_mach lambda_max).
+ZERO_TOLERANCE_GAMMA = 1e-3
+ZERO_TOLERANCE_EPS = 1e3
+#: A packing is force-balanced when every net force is below FORCE_SLACK * fmax.
+FORCE_SLACK = 1.0
+
+WALLS = ("left", "right", "bottom")
+
+NOT_BALANCED = "not force-balanced"
+NEGATIVE = "negative eigenvalue"
+ZERO_MODE = "non-rattler zero mode"
+NO_DISK = "no non-rattler left"
+
+
+def _positions(scene: Scene, positions) -> np.ndarray:
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    if pos.shape != (scene.n, 2):
+        raise ValueError(f"positions must have shape ({scene.n}, 2), got {pos.shape}")
+    if not np.all(np.isfinite(pos)):
+        raise ValueError("positions must be finite")
+    return pos
+
+
+def _contact_force(scene: Scene, contact_force):
+    return scene.contact_force_threshold if contact_force is None else float(contact_force)
+
+
+def hessian(scene: Scene, positions, *, contact_force: float | None = None,
+            rattlers=None) -> np.ndarray:
+    """Hessian (2n, 2n) of the pair and wall energy over MODEL.md's contacts.
+
+    Analytic: for a pair, ``V'' n n^T + (V'/r)(I - n n^T)`` (stiffness and stress terms); for a
+    wall, ``4 eps_w / d_i^2`` along its normal. Gravity is linear and adds nothing. Rows are
+    ordered (x_0, y_0, x_1, y_1, ...).
+
+    Parameters
+    ----------
+    scene : Scene
+    positions : array_like
+        (n, 2).
+    contact_force : float, optional
+        Normal force a touch must exceed to count as a contact; default ``sqrt(fmax m_s g)``.
+    rattlers : array_like of bool, optional
+        (n,) disks whose contacts are left out (their rows and columns are then zero).
+    """
+    pos = _positions(scene, positions)
+    keep = np.ones(scene.n, dtype=bool) if rattlers is None else ~np.asarray(rattlers, dtype=bool)
+    out = np.empty((2 * scene.n, 2 * scene.n))
+    kernels_for(scene).hessian(pos, scene.diameters, scene.width, scene.wall_energy,
+                               _contact_force(scene, contact_force), keep, out)
+    return out
+
+
+def dynamical_matrix(scene: Scene, positions, *, contact_force: float | None = None,
+                     rattlers=None) -> np.ndarray:
+    """Dynamical matrix ``D = M^(-1/2) H M^(-1/2)`` (2n, 2n), in eps / (m_s sigma_s^2).
+
+    With ``rattlers``, the contacts of those disks are left out (see :func:`hessian`).
+    """
+    h = hessian(scene, positions, contact_force=contact_force, rattlers=rattlers)
+    w = np.repeat(scene.masses ** -0.5, 2)
+    return h * w[:, None] * w[None, :]
+
+
+def contacts(scene: Scene, positions, *, contact_force: float | None = None):
+    """Contacts whose normal force exceeds the contact threshold.
+
+    Returns
+    -------
+    pairs : numpy.ndarray
+        (P, 2) int, disk indices ``i < j``.
+    walls : numpy.ndarray
+        (W, 2) int, rows ``(disk, wall)`` with wall 0 left, 1 right, 2 bottom.
+    pair_force, wall_force : numpy.ndarray
+        Normal forces of those contacts.
+    """
+    pos = _positions(scene, positions)
+    fc = _contact_force(scene, contact_force)
+    d = scene.diameters
+    diff = pos[:, None, :] - pos[None, :, :]
+    r = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+    s = 0.5 * (d[:, None] + d[None, :])
+    force = np.where(r < s, (1.0 - r / s) / s, 0.0)
+    i, j = np.nonzero(np.triu(force > fc, 1))
+    pairs = np.stack([i, j], axis=1).astype(np.int64)
+    a = 0.5 * d
+    h = np.stack([pos[:, 0], scene.width - pos[:, 0], pos[:, 1]], axis=1)
+    wforce = np.where(h < a[:, None], scene.wall_energy * (1.0 - h / a[:, None]) / a[:, None], 0.0)
+    if not scene.has_walls:
+        wforce[:] = 0.0
+    k, w = np.nonzero(wforce > fc)
+    walls = np.stack([k, w], axis=1).astype(np.int64)
+    return pairs, walls, force[i, j], wforce[k, w]
+
+
+def zero_tolerance(gamma: float, lambda_max: float) -> float:
+    """MODEL.md's lambda_0 = max(1e-3 gamma, 1e3 eps_mach lambda_max)."""
+    return max(ZERO_TOLERANCE_GAMMA * gamma, ZERO_TOLERANCE_EPS * np.finfo(float).eps * lambda_max)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The stability of one relaxed packing.
+
+    Attributes
+    ----------
+    stable : bool
+        Mechanically stable (MS).
+    rattlers : numpy.ndarray
+        (n,) bool.
+    eigenvalues : numpy.ndarray
+        Ascending eigenvalues of D over the non-rattlers (length 2 N'); empty when no
+        non-rattler is left or the packing is not force-balanced.
+    pair_contacts, wall_contacts : numpy.ndarray
+        Contacts as returned by :func:`contacts` (all disks, rattlers included).
+    reason : str or None
+        Why it is not MS: "not force-balanced", "negative eigenvalue", "non-rattler zero mode",
+        "no non-rattler left"; ``None`` when MS.
+    max_force : float
+        Largest net force on a disk.
+    """
+
+    stable: bool
+    rattlers: np.ndarray
+    eigenvalues: np.ndarray
+    pair_contacts: np.ndarray
+    wall_contacts: np.ndarray
+    reason: str | None
+    max_force: float
+
+    @property
+    def n_rattlers(self) -> int:
+        return int(self.rattlers.sum())
+
+
+def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    idx = np.repeat(2 * np.flatnonzero(keep), 2) + np.tile([0, 1], int(keep.sum()))
+    return matrix[np.ix_(idx, idx)]
+
+
+def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, dmat):
+    """Remove rattlers round by round (MODEL.md's gravity-correct rule).
+
+    Returns the rattler mask and the ascending eigenvalues of D over the rest (None if none left).
+    """
+    n = scene.n
+    rattler = np.zeros(n, dtype=bool)
+    while True:
+        active = ~rattler
+        if not active.any():
+            return rattler, None
+        if rattler.any():
+            dmat = dynamical_matrix(scene, pos, contact_force=contact_force, rattlers=rattler)
+        count = np.zeros(n, dtype=np.int64)
+        live = active[pairs[:, 0]] & active[pairs[:, 1]]
+        np.add.at(count, pairs[live].ravel(), 1)
+        np.add.at(count, walls[:, 0], 1)
+        lam, vec = np.linalg.eigh(_sub(dmat, active))
+        lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
+        zero = np.abs(lam) < lam0
+        weight = (vec[:, zero] ** 2).sum(axis=1).reshape(-1, 2).sum(axis=1)
+        idx = np.flatnonzero(active)
+        new = idx[(count[idx] < 3) & (weight > RATTLER_WEIGHT)]
+        if new.size == 0:
+            return rattler, lam
+        rattler[new] = True
+
+
+def analyze(scene: Scene, positions, *, contact_force: float | None = None,
+            force_tolerance: float | None = None) -> Analysis:
+    """Decide whether a relaxed packing is mechanically stable and give its spectrum.
+
+    Follows MODEL.md: contacts are touches whose normal force exceeds ``sqrt(fmax m_s g)``; a
+    negative eigenvalue of D over all disks means not MS; rattlers (fewer than three contacts and
+    a zero-mode weight above ``RATTLER_WEIGHT``) are removed round by round, D rebuilt each time;
+    the packing is MS when D over the N' non-rattlers has 2N' eigenvalues above lambda_0.
+
+    Parameters
+    ----------
+    scene : Scene
+    positions : array_like
+        (n, 2) relaxed positions.
+    contact_force : float, optional
+        Contact threshold; default the scene's ``sqrt(fmax m_s g)``.
+    force_tolerance : float, optional
+        Largest net force of a balanced packing; default ``FORCE_SLACK * scene.fmax``.
+
+    Returns
+    -------
+    Analysis
+
+    Examples
+    --------
+    A lone disk on the floor is a rattler, so nothing is left to be stable:
+
+    >>> from mspackings.enumerate import Scene
+    >>> scene = Scene(n=1, width=2.0)
+    >>> result = analyze(scene, [[1.0, 0.5 - scene.gamma / 8]])
+    >>> result.stable, result.reason, result.rattlers.tolist()
+    (False, 'no non-rattler left', [True])
+    """
+    pos = _positions(scene, positions)
+    fc = np.empty_like(pos)
+    worst = float(np.sqrt(kernels_for(scene).conservative_forces(
+        pos, scene.diameters, scene.masses, scene.width, scene.gravity, scene.wall_energy, fc)))
+    pairs, walls, _, _ = contacts(scene, pos, contact_force=contact_force)
+    no_rattlers = np.zeros(scene.n, dtype=bool)
+    empty = np.zeros(0)
+    tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+    if not worst < tol:
+        return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst)
+    dmat = dynamical_matrix(scene, pos, contact_force=contact_force)
+    lam_all = np.linalg.eigvalsh(dmat)
+    if lam_all[0] < -zero_tolerance(scene.gamma, max(abs(lam_all[0]), abs(lam_all[-1]))):
+        return Analysis(False, no_rattlers, empty, pairs, walls, NEGATIVE, worst)
+    rattler, lam = _find_rattlers(scene, pos, contact_force, pairs, walls, dmat)
+    if lam is None:
+        return Analysis(False, rattler, empty, pairs, walls, NO_DISK, worst)
+    lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
+    if lam[0] < -lam0:
+        return Analysis(False, rattler, lam, pairs, walls, NEGATIVE, worst)
+    if lam[0] <= lam0:
+        return Analysis(False, rattler, lam, pairs, walls, ZERO_MODE, worst)
+    return Analysis(True, rattler, lam, pairs, walls, None, worst)

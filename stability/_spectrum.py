@@ -1,0 +1,96 @@
+"""Spectral identity of states (MODEL.md, "Identity of states") and a look-up index."""
+
+from __future__ import annotations
+
+import bisect
+
+import numpy as np
+
+__all__ = ["same_spectrum", "SpectrumIndex", "SPECTRUM_TOLERANCE"]
+
+#: Absolute tolerance on each sorted eigenvalue, eps / (m_s sigma_s^2); independent of gamma.
+SPECTRUM_TOLERANCE = 1e-6
+
+
+def _as_spectrum(values) -> np.ndarray:
+    lam = np.asarray(values, dtype=np.float64)
+    if lam.ndim != 1:
+        raise ValueError(f"a spectrum must be a 1-d array of eigenvalues, got shape {lam.shape}")
+    return lam[~np.isnan(lam)]
+
+
+def same_spectrum(a, b, tol: float = SPECTRUM_TOLERANCE) -> bool:
+    """Whether two spectra are one state: equal length (N') and every sorted eigenvalue within tol.
+
+    NaN padding (as stored) is ignored.
+
+    Examples
+    --------
+    >>> same_spectrum([0.1, 2.0], [0.1 + 5e-7, 2.0])
+    True
+    >>> same_spectrum([0.1, 2.0], [0.1, 2.0, 3.0])
+    False
+    """
+    a, b = np.sort(_as_spectrum(a)), np.sort(_as_spectrum(b))
+    return a.shape == b.shape and bool(np.all(np.abs(a - b) < tol))
+
+
+class SpectrumIndex:
+    """In-memory index of state spectra; finds the lowest-numbered matching state.
+
+    States are bucketed by length and sorted by the sum of their eigenvalues: two spectra that
+    match eigenvalue by eigenvalue have sums within ``len * tol``, so a look-up bisects to that
+    window and compares only the few spectra inside it (not a scan of all states).
+
+    Parameters
+    ----------
+    tol : float
+        Absolute tolerance per eigenvalue.
+
+    Examples
+    --------
+    >>> index = SpectrumIndex()
+    >>> index.add([0.5, 1.0])
+    0
+    >>> index.add([0.7, 1.0])
+    1
+    >>> index.find([0.7 + 1e-8, 1.0]), index.find([0.6, 1.0])
+    (1, -1)
+    """
+
+    def __init__(self, tol: float = SPECTRUM_TOLERANCE):
+        self.tol = float(tol)
+        self._buckets: dict[int, tuple[list, list]] = {}
+        self._spectra: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self._spectra)
+
+    def add(self, spectrum) -> int:
+        """Add a state's first spectrum; returns its state number (0, 1, ...)."""
+        lam = np.sort(_as_spectrum(spectrum))
+        keys, ids = self._buckets.setdefault(lam.size, ([], []))
+        key = float(lam.sum())
+        at = bisect.bisect_right(keys, key)
+        keys.insert(at, key)
+        state = len(self._spectra)
+        ids.insert(at, state)
+        self._spectra.append(lam)
+        return state
+
+    def find(self, spectrum) -> int:
+        """The lowest-numbered state whose spectrum matches, or -1."""
+        lam = np.sort(_as_spectrum(spectrum))
+        bucket = self._buckets.get(lam.size)
+        if bucket is None:
+            return -1
+        keys, ids = bucket
+        key = float(lam.sum())
+        width = lam.size * self.tol
+        lo = bisect.bisect_left(keys, key - width)
+        hi = bisect.bisect_right(keys, key + width)
+        best = -1
+        for state in ids[lo:hi]:
+            if (best < 0 or state < best) and np.all(np.abs(self._spectra[state] - lam) < self.tol):
+                best = state
+        return best

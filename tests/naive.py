@@ -1,0 +1,92 @@
+"""Slow, obvious reference implementations of the model (MODEL.md), for tests only.
+
+Nothing here is shared with the package: plain Python loops over the formulas as written.
+"""
+
+import itertools
+import math
+
+import numpy as np
+
+
+def energy(pos, diam, mass, width, g, eps_w=2.0, walls=True):
+    """Total potential energy: pair springs, wall springs, gravity."""
+    e = 0.0
+    n = len(pos)
+    for i in range(n):
+        if walls:
+            e += mass[i] * g * pos[i][1]
+        for j in range(i + 1, n):
+            s = (diam[i] + diam[j]) / 2
+            r = math.dist(pos[i], pos[j])
+            if r < s:
+                e += 0.5 * (1 - r / s) ** 2
+        if walls:
+            a = diam[i] / 2
+            for h in (pos[i][0], width - pos[i][0], pos[i][1]):
+                if h < a:
+                    e += 0.5 * eps_w * (1 - h / a) ** 2
+    return e
+
+
+def fd_forces(pos, diam, mass, width, g, eps_w=2.0, h=1e-7, walls=True):
+    """Forces as minus central finite differences of :func:`energy`."""
+    pos = np.array(pos, dtype=float)
+    out = np.zeros_like(pos)
+    for i in range(len(pos)):
+        for k in range(2):
+            p, m = pos.copy(), pos.copy()
+            p[i, k] += h
+            m[i, k] -= h
+            out[i, k] = -(energy(p, diam, mass, width, g, eps_w, walls)
+                          - energy(m, diam, mass, width, g, eps_w, walls)) / (2 * h)
+    return out
+
+
+def rejection_start(rng, diam, width, height):
+    """Whole-configuration rejection, literally: draw all centres, reject on any overlap."""
+    n = len(diam)
+    a = np.asarray(diam) / 2
+    while True:
+        x = a + (width - 2 * a) * rng.random(n)
+        y = a + (height - 2 * a) * rng.random(n)
+        ok = all(math.hypot(x[i] - x[j], y[i] - y[j]) >= a[i] + a[j]
+                 for i, j in itertools.combinations(range(n), 2))
+        if ok:
+            return np.stack([x, y], axis=1)
+
+
+def one_by_one_start(rng, diam, width, height):
+    """The biased sampler MODEL.md warns of: re-draw only the disk that overlaps."""
+    n = len(diam)
+    a = np.asarray(diam) / 2
+    pos = np.zeros((n, 2))
+    i = tries = 0
+    while i < n:
+        p = (a[i] + (width - 2 * a[i]) * rng.random(), a[i] + (height - 2 * a[i]) * rng.random())
+        tries += 1
+        if all(math.dist(p, pos[j]) >= a[i] + a[j] for j in range(i)):
+            pos[i] = p
+            i, tries = i + 1, 0
+        elif tries > 10_000:  # the earlier disks left no room: start again
+            i = tries = 0
+    return pos
+
+
+def brute_distance(pos_a, pos_b, species, width, mirror=True):
+    """Delta R by trying every permutation within species (and the mirror image)."""
+    pos_a, pos_b = np.asarray(pos_a), np.asarray(pos_b)
+    best = math.inf
+    images = [pos_b]
+    if mirror:
+        m = pos_b.copy()
+        m[:, 0] = width - m[:, 0]
+        images.append(m)
+    groups = [np.flatnonzero(species == s) for s in np.unique(species)]
+    for image in images:
+        for perms in itertools.product(*(itertools.permutations(g) for g in groups)):
+            total = 0.0
+            for g, p in zip(groups, perms):
+                total += float(((pos_a[g] - image[list(p)]) ** 2).sum())
+            best = min(best, total)
+    return math.sqrt(best)

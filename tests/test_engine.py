@@ -1,0 +1,284 @@
+"""The deposition engine against independent oracles (issue: deposition engine)."""
+
+import math
+import pickle
+
+import naive
+import numpy as np
+import pytest
+from scipy import stats
+
+from mspackings.enumerate import (Deposition, Scene, StartError, TimeStepError, acceptance_rate,
+                                  fmax_floor, random_start, relax, run_trials, time_step, trial_rng)
+from mspackings.enumerate._kernels import BUDGET, kernels
+
+N7 = dict(n=7, width=4.25314)
+
+
+# --- Scene ---------------------------------------------------------------------------------
+def test_scene_species_and_masses():
+    s = Scene(**N7)
+    assert s.diameters.tolist() == [1, 1, 1, 1, 1.252, 1.252, 1.252]
+    assert s.species.tolist() == [0, 0, 0, 0, 1, 1, 1]
+    np.testing.assert_allclose(s.masses, s.diameters**2)
+    assert Scene(n=4, width=3).n_small == 2
+    assert Scene(n=4, width=3, ratio=1.0).species.tolist() == [0, 0, 0, 0]
+    assert Scene(n=1, width=1.01).diameters.tolist() == [1.0]
+
+
+def test_scene_default_height_follows_the_40_percent_rule():
+    s = Scene(**N7)
+    assert s.height == s.width  # 38 % of the square
+    s5 = Scene(n=5, width=2.65)
+    area = np.sum(np.pi / 4 * s5.diameters**2)
+    assert s5.height == pytest.approx(area / (0.4 * 2.65))
+    assert area / (2.65 * 2.65) > 0.6  # MODEL.md: 69 % of the square
+
+
+def test_scene_round_trips_through_a_dict():
+    s = Scene(n=5, width=2.65, gamma=3e-7)
+    d = s.to_dict()
+    assert Scene.from_dict(d) == s
+    import json
+    assert Scene.from_dict(json.loads(json.dumps(d))) == s
+    assert pickle.loads(pickle.dumps(s)) == s
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(n=0, width=3), "n must be an integer >= 1"),
+    (dict(n=2.5, width=3), "n must be an integer"),
+    (dict(n=True, width=3), "n must be an integer"),
+    (dict(n=3, width=1.2), "width must be a finite number > the largest diameter 1.252"),
+    (dict(n=1, width=1.0), "width must be a finite number > the largest diameter 1"),
+    (dict(n=3, width=3, ratio=0.9), "ratio must be a finite number >= 1"),
+    (dict(n=3, width=3, gamma=0.0), "gamma must be in (0, 1]"),
+    (dict(n=3, width=3, gamma=-1e-3), "gamma must be in (0, 1]"),
+    (dict(n=3, width=3, gamma=math.inf), "gamma must be in (0, 1]"),
+    (dict(n=3, width=3, gamma=math.nan), "gamma must be in (0, 1]"),
+    (dict(n=3, width=math.nan), "width must be"),
+    (dict(n=3, width=3, height=math.nan), "height must be"),
+    (dict(n=3, width=3, damping=-1), "damping must be"),
+    (dict(n=3, width=3, fmax=1e-16), "fmax must be a finite number >= 3.55e-15"),
+    (dict(n=3, width=3, fmax=math.nan), "fmax must be"),
+    (dict(n=3, width=3, boundary="periodic"), "boundary must be one of"),
+])
+def test_scene_rejects_bad_values_in_one_line(kwargs, word):
+    with pytest.raises(ValueError) as err:
+        Scene(**kwargs)
+    assert word in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_fmax_floor_grows_with_the_cell():
+    assert fmax_floor(4.25314) < 1e-14 < fmax_floor(9.0)
+    with pytest.raises(ValueError, match="double-precision floor"):
+        Scene(n=3, width=9.0)  # 1e-14 is below 8 ulp(9)
+    Scene(n=3, width=9.0, fmax=2e-14)
+
+
+# --- forces and energy ---------------------------------------------------------------------
+def _random_overlapping(rng, n, width, diam, margin=1e-4):
+    """Configurations with overlaps whose every distance is away from the contact edge."""
+    while True:
+        pos = np.stack([rng.uniform(0.3, width - 0.3, n), rng.uniform(0.3, 2.0, n)], axis=1)
+        d = np.abs(np.linalg.norm(pos[:, None] - pos[None], axis=2) - 0.5 * (diam[:, None] + diam[None]))
+        h = np.abs(np.concatenate([pos[:, 0], width - pos[:, 0], pos[:, 1]]) - np.tile(diam / 2, 3))
+        iu = np.triu_indices(n, 1)
+        overl = np.linalg.norm(pos[:, None] - pos[None], axis=2)[iu] < (0.5 * (diam[:, None] + diam[None]))[iu]
+        if d[iu].min() > margin and h.min() > margin and overl.sum() >= 2:
+            return pos
+
+
+@pytest.mark.parametrize("walls", [True, False])
+def test_forces_are_minus_the_gradient_of_an_independent_energy(rng, walls):
+    scene = Scene(n=6, width=3.0, gamma=0.01)
+    k = kernels(walls, walls, True)
+    d, m = scene.diameters, scene.masses
+    for _ in range(20):
+        pos = _random_overlapping(rng, 6, 3.0, d)
+        fc = np.empty_like(pos)
+        k.conservative_forces(pos, d, m, 3.0, scene.gamma if walls else 0.0, 2.0, fc)
+        ref = naive.fd_forces(pos, d, m, 3.0, scene.gamma, walls=walls)
+        np.testing.assert_allclose(fc, ref, atol=1e-7)
+        e = k.potential_energy(pos, d, m, 3.0, scene.gamma if walls else 0.0, 2.0)
+        assert e == pytest.approx(naive.energy(pos, d, m, 3.0, scene.gamma, walls=walls), rel=1e-12)
+
+
+def test_energy_is_conserved_without_damping_to_second_order_in_dt():
+    scene = Scene(n=4, width=2.5, damping=0.0, gamma=0.01)
+    k = kernels(True, True, False)
+    d, m = scene.diameters, scene.masses
+    start = np.array([[0.6, 0.6], [1.8, 0.7], [1.0, 1.7], [1.9, 2.0]])
+    errors = []
+    for dt in (0.04, 0.02):
+        pos, vel = start.copy(), np.zeros_like(start)
+        e0 = k.potential_energy(pos, d, m, 2.5, scene.gamma, 2.0)
+        worst, lowest = 0.0, np.inf
+        for _ in range(int(round(30 / dt))):  # falls and collisions, before chaos sets in
+            status, _, _ = k.integrate(pos, vel, d, m, 2.5, scene.gamma, 2.0, 0.0, 0.0, dt, 1,
+                                       1e9, 0.0, 1, 1)
+            assert status == BUDGET
+            e = k.potential_energy(pos, d, m, 2.5, scene.gamma, 2.0) + 0.5 * np.sum(m[:, None] * vel**2)
+            worst = max(worst, abs(e - e0) / e0)
+            lowest = min(lowest, pos[:, 1].min())
+        assert lowest < 0.5  # a disk did hit the floor
+        errors.append(worst)
+    assert errors[0] < 1e-3
+    assert 2.5 < errors[0] / errors[1] < 6.5  # velocity Verlet: error ~ dt^2
+
+
+def test_one_disk_rests_at_the_analytic_height():
+    for ratio, n in ((1.0, 1), (1.252, 2)):
+        scene = Scene(n=n, width=4.0, ratio=ratio)
+        d, m = scene.diameters, scene.masses
+        pos = np.array([[1.0, 0.8], [3.0, 1.0]])[:n]
+        res = relax(scene, pos)
+        assert res.converged and res.max_force < scene.fmax
+        a = d / 2
+        expect = a * (1 - m * scene.gamma * a / scene.wall_energy)
+        np.testing.assert_allclose(res.positions[:, 1], expect, rtol=0, atol=1e-13)
+
+
+def test_lone_small_disk_sinks_gamma_over_eight():
+    scene = Scene(n=1, width=2.0)
+    res = relax(scene, [[1.0, 0.9]])
+    assert res.positions[0, 1] == pytest.approx(0.5 - scene.gamma / 8, abs=1e-14)
+
+
+def test_two_disk_column_between_close_walls():
+    scene = Scene(n=2, width=1.3)
+    d, m, g = scene.diameters, scene.masses, scene.gamma
+    res = relax(scene, [[0.65, 0.7], [0.65, 1.9]])
+    assert res.converged
+    a_s, a_l = d / 2
+    y_s = a_s * (1 - (m[0] + m[1]) * g * a_s / scene.wall_energy)
+    s = a_s + a_l
+    r = s * (1 - s * m[1] * g)  # pair force (1 - r/s)/s carries the weight of the top disk
+    assert res.positions[0, 1] == pytest.approx(y_s, abs=1e-13)
+    assert res.positions[1, 1] - res.positions[0, 1] == pytest.approx(r, abs=1e-13)
+    np.testing.assert_array_equal(res.positions[:, 0], [0.65, 0.65])
+
+
+# --- trials --------------------------------------------------------------------------------
+def test_trials_are_deterministic_and_independent_of_the_batch_split():
+    scene = Scene(n=4, width=2.65)
+    whole = run_trials(scene, 11, range(12))
+    parts = [run_trials(scene, 11, range(a, b)) for a, b in ((0, 5), (5, 6), (6, 12))]
+    again = run_trials(scene, 11, [7, 3])
+    for name in ("positions", "converged", "max_force", "steps"):
+        joined = np.concatenate([getattr(p, name) for p in parts])
+        assert np.array_equal(getattr(whole, name), joined, equal_nan=True)
+        assert np.array_equal(getattr(again, name), getattr(whole, name)[[7, 3]])
+    assert whole.converged.all() and (whole.max_force < scene.fmax).all()
+    other = run_trials(scene, 12, range(3))
+    assert not np.array_equal(other.positions, whole.positions[:3])
+
+
+def test_start_is_inside_the_box_without_overlaps():
+    scene = Scene(n=7, width=4.25314)
+    d = scene.diameters
+    for k in range(50):
+        p = random_start(scene, trial_rng(3, k))
+        a = d / 2
+        assert np.all(p[:, 0] >= a) and np.all(p[:, 0] <= scene.width - a)
+        assert np.all(p[:, 1] >= a) and np.all(p[:, 1] <= scene.height - a)
+        r = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(7) * 9
+        assert np.all(r >= 0.5 * (d[:, None] + d[None]))
+
+
+def test_start_sampler_matches_whole_configuration_rejection():
+    """Same distribution as the literal method; the biased one-by-one method is told apart."""
+    scene = Scene(n=3, width=2.65, height=3.0)
+    d = scene.diameters
+    m = 1500
+
+    def stat(p):  # distance of a small disk from the large one: crowding shows in it
+        return np.linalg.norm(p[0] - p[2])
+
+    ours = np.array([stat(random_start(scene, trial_rng(5, k))) for k in range(m)])
+    rng = np.random.default_rng(99)
+    literal = np.array([stat(naive.rejection_start(rng, d, scene.width, scene.height))
+                        for _ in range(m)])
+    biased = np.array([stat(naive.one_by_one_start(rng, d, scene.width, scene.height))
+                       for _ in range(m)])
+    assert stats.ks_2samp(ours, literal).pvalue > 1e-3
+    assert stats.ks_2samp(biased, literal).pvalue < 1e-3  # the test has the power to fail
+
+
+def test_acceptance_rate_and_cap():
+    rate, cap = acceptance_rate(Scene(**N7))
+    assert 1e-5 < rate < 1e-3
+    assert cap * rate > 14  # (1 - p)^cap < 1e-6
+
+
+def test_unworkable_start_is_refused_with_a_workable_height():
+    with pytest.raises(StartError) as err:
+        random_start(Scene(n=7, width=4.25314, height=2.6), trial_rng(0, 0))
+    msg = str(err.value)
+    assert msg.startswith("height:") and "a height of" in msg and "\n" not in msg
+    height = float(msg.split("a height of ")[1].split()[0])
+    assert acceptance_rate(Scene(n=7, width=4.25314, height=height))[0] >= 1e-6
+
+
+def test_bad_trial_arguments():
+    scene = Scene(n=3, width=2.65)
+    with pytest.raises(ValueError, match="seed must be an integer >= 0"):
+        run_trials(scene, -1, range(2))
+    with pytest.raises(ValueError, match="trials must be"):
+        run_trials(scene, 0, [1.5])
+    with pytest.raises(ValueError, match="trials must be trial indices >= 0"):
+        run_trials(scene, 0, [-1])
+    with pytest.raises(ValueError, match=r"positions must have shape \(3, 2\)"):
+        relax(scene, np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="positions must be finite"):
+        relax(scene, np.full((3, 2), np.nan))
+    with pytest.raises(ValueError, match="max_steps must be an integer >= 1"):
+        Deposition(max_steps=0)
+    with pytest.raises(ValueError, match="time_step must be a positive"):
+        Deposition(time_step=-1.0)
+
+
+def test_too_large_a_time_step_is_reported_not_returned():
+    scene = Scene(n=3, width=2.65)
+    with pytest.raises(TimeStepError, match="time_step: the integration blew up"):
+        run_trials(scene, 0, range(1), Deposition(time_step=1.0))
+
+
+def test_unconverged_trials_are_returned_as_such():
+    scene = Scene(n=3, width=2.65)
+    out = run_trials(scene, 0, range(3), Deposition(max_steps=50))
+    assert not out.converged.any() and (out.steps == 50).all()
+    assert (out.max_force > scene.fmax).all()
+
+
+@pytest.mark.parametrize("gamma", [1e-8, 0.1])
+def test_stiff_and_soft_scenes_converge_to_fmax(gamma):
+    scene = Scene(n=3, width=2.65, gamma=gamma)
+    out = run_trials(scene, 2, range(4))
+    assert out.converged.all()
+    assert (out.max_force < scene.fmax).all()
+
+
+def test_n1_and_n2_trials():
+    for n in (1, 2):
+        scene = Scene(n=n, width=2.65)
+        out = run_trials(scene, 0, range(3))
+        assert out.converged.all() and out.positions.shape == (3, n, 2)
+
+
+def test_a_gamma_sweep_compiles_nothing_new():
+    scene = Scene(n=3, width=2.65)
+    k = kernels(True, True, True)
+    relax(scene, [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
+    before = {name: len(getattr(k, name).signatures) for name in ("integrate", "newton", "forces")}
+    for gamma in (1e-6, 1e-4, 1e-2):
+        relax(scene.with_gamma(gamma), [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
+    after = {name: len(getattr(k, name).signatures) for name in before}
+    assert before == after and all(v == 1 for v in after.values())
+
+
+def test_time_step_follows_the_stiffest_contact():
+    scene = Scene(**N7)
+    assert scene.max_frequency == pytest.approx(math.sqrt(8.0))
+    assert time_step(scene) == pytest.approx(2 * math.pi / math.sqrt(8) / 20)
+    assert time_step(scene.with_gamma(1e-6)) == time_step(scene)

@@ -1,0 +1,262 @@
+"""Mechanical stability against independent oracles (issue: mechanical stability)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mspackings.enumerate import Scene, minimize, relax, run_trials
+from mspackings.enumerate._kernels import kernels
+from mspackings.stability import (SpectrumIndex, analyze, contacts, dynamical_matrix, hessian,
+                                  same_spectrum, stiffness_threshold)
+from mspackings.stability._analysis import _find_rattlers
+
+
+def _away_from_edges(rng, scene, margin=1e-5):
+    d = scene.diameters
+    n = scene.n
+    while True:
+        pos = np.stack([rng.uniform(0.35, scene.width - 0.35, n), rng.uniform(0.35, 1.8, n)], 1)
+        r = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        s = 0.5 * (d[:, None] + d[None])
+        iu = np.triu_indices(n, 1)
+        h = np.concatenate([pos[:, 0], scene.width - pos[:, 0], pos[:, 1]]) - np.tile(d / 2, 3)
+        if np.abs(r - s)[iu].min() > margin and np.abs(h).min() > margin and (r < s)[iu].sum() >= 3:
+            return pos
+
+
+@pytest.mark.parametrize("walls", [True, False])
+def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
+    scene = Scene(n=6, width=3.0, gamma=0.01)
+    k = kernels(walls, walls, True)
+    d, m = scene.diameters, scene.masses
+    h = 1e-6
+    for _ in range(10):
+        pos = _away_from_edges(rng, scene)
+        hess = np.empty((12, 12))
+        k.hessian(pos, d, scene.width, 2.0, 0.0, np.ones(6, bool), hess)
+        fd = np.empty_like(hess)
+        for c in range(12):
+            p, q = pos.copy(), pos.copy()
+            p.flat[c] += h
+            q.flat[c] -= h
+            fp, fq = np.empty_like(pos), np.empty_like(pos)
+            k.conservative_forces(p, d, m, scene.width, 0.01, 2.0, fp)
+            k.conservative_forces(q, d, m, scene.width, 0.01, 2.0, fq)
+            fd[:, c] = -(fp - fq).ravel() / (2 * h)
+        assert np.abs(hess - fd).max() < 1e-8 * max(1.0, np.abs(hess).max())
+        np.testing.assert_array_equal(hess, hess.T)
+        if walls:
+            np.testing.assert_array_equal(hess, hessian(scene, pos, contact_force=0.0))
+
+
+def test_free_connected_cluster_has_exactly_two_zero_modes(rng):
+    k = kernels(False, False, True)
+    scene = Scene(n=6, width=3.0)
+    for _ in range(10):
+        pos = _away_from_edges(rng, scene)
+        r = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        s = 0.5 * (scene.diameters[:, None] + scene.diameters[None])
+        import networkx as nx
+        g = nx.Graph([(i, j) for i in range(6) for j in range(i + 1, 6) if r[i, j] < s[i, j]])
+        if g.number_of_nodes() < 6 or not nx.is_connected(g):
+            continue
+        hess = np.empty((12, 12))
+        k.hessian(pos, scene.diameters, 3.0, 2.0, 0.0, np.ones(6, bool), hess)
+        lam, vec = np.linalg.eigh(hess)
+        zero = np.abs(lam) < 1e-10 * np.abs(lam).max()
+        # translations are exact zero modes; unstressed rotations would need a balanced cluster
+        t = np.zeros((12, 2))
+        t[0::2, 0] = t[1::2, 1] = 1 / math.sqrt(6)
+        np.testing.assert_allclose(hess @ t, 0, atol=1e-12)
+        assert zero.sum() == 2
+        return
+    pytest.skip("no connected cluster drawn")  # pragma: no cover
+
+
+def test_lone_disk_on_the_floor_is_a_rattler():
+    scene = Scene(n=1, width=2.0)
+    res = relax(scene, [[1.0, 0.7]])
+    a = analyze(scene, res.positions)
+    assert a.rattlers.tolist() == [True] and not a.stable and a.reason == "no non-rattler left"
+    assert a.eigenvalues.size == 0
+
+
+def test_disk_in_the_groove_between_two_floor_disks_is_not_a_rattler():
+    scene = Scene(n=3, width=1.99, ratio=1.0)
+    res = relax(scene, [[0.5, 0.5], [1.49, 0.5], [0.995, 1.4]])
+    a = analyze(scene, res.positions)
+    assert res.converged
+    counts = np.bincount(a.pair_contacts.ravel(), minlength=3) + np.bincount(a.wall_contacts[:, 0], minlength=3)
+    assert counts[2] == 2  # two contacts only, yet stable under gravity
+    assert not a.rattlers.any() and a.stable and a.eigenvalues.size == 6
+
+
+def test_two_stacked_disks_are_not_ms_by_a_negative_mode():
+    scene = Scene(n=2, width=4.0, ratio=1.0)
+    res = relax(scene, [[2.0, 0.6], [2.0, 1.7]])
+    assert res.converged
+    a = analyze(scene, res.positions)
+    assert not a.stable and a.reason == "negative eigenvalue"
+    assert not a.rattlers.all()
+
+
+def test_disk_balanced_on_another_between_walls_is_not_ms():
+    scene = Scene(n=3, width=3.0, ratio=1.0)
+    res = relax(scene, [[1.0, 0.5], [2.0, 0.5], [1.0, 1.6]])  # on top of disk 0, exactly above
+    a = analyze(scene, res.positions)
+    assert res.converged and not a.stable and a.reason == "negative eigenvalue"
+
+
+def test_unrelaxed_configuration_is_not_ms():
+    scene = Scene(n=3, width=2.65)
+    a = analyze(scene, [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
+    assert not a.stable and a.reason == "not force-balanced" and a.max_force > 1e-3
+
+
+def test_a_weak_touch_is_no_contact():
+    scene = Scene(n=2, width=4.0, ratio=1.0)
+    fc = scene.contact_force_threshold
+    for factor, expect in ((0.5, 0), (2.0, 1)):
+        r = 1.0 * (1 - factor * fc)  # force (1 - r/s)/s = factor * fc
+        pairs, _, force, _ = contacts(scene, [[1.5, 2.0], [1.5 + r, 2.0]])
+        assert len(pairs) == expect
+
+
+def test_chains_of_rattlers_are_removed_round_by_round():
+    """B rests on the floor holding two single-contact disks; once they go, B rattles too."""
+    scene = Scene(n=4, width=6.0, ratio=1.0)
+    b = np.array([3.0, 0.5 - 1e-3])
+    pos = np.array([b, b + 0.999 * np.array([-0.8, 0.6]), b + 0.999 * np.array([0.8, 0.6]),
+                    [0.5 - 1e-3, 3.0]])
+    pairs, walls, _, _ = contacts(scene, pos)
+    counts = np.bincount(pairs.ravel(), minlength=4) + np.bincount(walls[:, 0], minlength=4)
+    assert counts.tolist() == [3, 1, 1, 1]
+    rattler, lam = _find_rattlers(scene, pos, None, pairs, walls, dynamical_matrix(scene, pos))
+    assert rattler.all() and lam is None  # disk 0 had three contacts: a later round took it
+
+
+def test_spectrum_is_unchanged_by_swaps_of_equal_disks_and_the_mirror(ms_packing_n7):
+    scene, pos = ms_packing_n7
+    base = analyze(scene, pos)
+    assert base.stable
+    swapped = pos[[2, 0, 3, 1, 6, 4, 5]]
+    mirrored = pos.copy()
+    mirrored[:, 0] = scene.width - mirrored[:, 0]
+    for other in (swapped, mirrored):
+        a = analyze(scene, other)
+        assert a.stable
+        np.testing.assert_allclose(a.eigenvalues, base.eigenvalues, atol=1e-10, rtol=0)
+        assert same_spectrum(a.eigenvalues, base.eigenvalues)
+
+
+def test_spectrum_index_agrees_with_a_linear_scan(rng):
+    index = SpectrumIndex(tol=1e-6)
+    spectra = []
+    for _ in range(300):
+        n = rng.integers(3, 6)
+        base = np.sort(rng.uniform(0, 1, 2 * n).round(2))
+        spectra.append(base)
+        index.add(base)
+    for _ in range(2000):
+        s = spectra[rng.integers(len(spectra))] + rng.uniform(-2e-6, 2e-6)
+        s = np.sort(s)
+        expect = next((k for k, t in enumerate(spectra) if same_spectrum(s, t)), -1)
+        assert index.find(s) == expect
+
+
+def _follow(scene, pos, gammas):
+    out = []
+    g0 = scene.gamma
+    for g in gammas:
+        for step in np.geomspace(g0, g, max(2, int(abs(math.log(g / g0)) / 0.05) + 1))[1:]:
+            res = minimize(scene.with_gamma(step), pos)
+            assert res.converged
+            pos = res.positions
+        g0 = g
+        out.append(pos.copy())
+    return out
+
+
+def test_packing_converges_to_the_hard_disk_limit_linearly_in_gamma(ms_packing_n7):
+    scene, pos = ms_packing_n7
+    r4, r6, r8 = _follow(scene, pos, [1e-4, 1e-6, 1e-8])
+    for g, p in ((1e-4, r4), (1e-6, r6), (1e-8, r8)):
+        assert analyze(scene.with_gamma(g), p).stable
+    ratio = np.linalg.norm(r4 - r6) / np.linalg.norm(r6 - r8)
+    assert ratio == pytest.approx(100, rel=0.1)
+
+
+@pytest.mark.parametrize("ratio, width", [(1.0, 3.0), (2.0, 4.5)])
+def test_size_ratio_one_and_two(ratio, width):
+    scene = Scene(n=4, width=width, ratio=ratio)
+    trials = run_trials(scene, 4, range(12))
+    assert trials.converged.all()
+    results = [analyze(scene, p) for p in trials.positions]
+    assert any(a.stable for a in results)
+    for a in results:
+        if a.stable:
+            assert a.eigenvalues.size == 2 * (4 - a.n_rattlers) and a.eigenvalues[0] > 0
+
+
+def test_a_cell_barely_wider_than_one_disk():
+    scene = Scene(n=3, width=1.26)
+    trials = run_trials(scene, 1, range(6))
+    assert trials.converged.all()
+    for p in trials.positions:
+        a = analyze(scene, p)
+        assert a.stable or a.reason is not None
+        assert np.all(p[:, 0] > 0) and np.all(p[:, 0] < 1.26)
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_n1_and_n2_are_reported_not_crashes(n):
+    scene = Scene(n=n, width=2.65)
+    for p in run_trials(scene, 0, range(4)).positions:
+        a = analyze(scene, p)
+        assert a.stable or a.reason in ("no non-rattler left", "negative eigenvalue",
+                                        "non-rattler zero mode")
+
+
+def test_end_to_end_n3_every_trial_classified_and_states_stable_under_doubling():
+    scene = Scene(n=3, width=2.65)
+    trials = run_trials(scene, 21, range(400))
+    index = SpectrumIndex()
+    found_at = {}
+    for k in range(400):
+        assert trials.converged[k]
+        a = analyze(scene, trials.positions[k])
+        assert a.stable or a.reason
+        if a.stable and index.find(a.eigenvalues) < 0:
+            found_at[index.add(a.eigenvalues)] = k
+    first_half = sum(1 for k in found_at.values() if k < 200)
+    assert first_half == len(found_at) >= 3
+
+
+def test_stiffness_threshold_of_a_simple_packing():
+    scene = Scene(n=3, width=1.99, ratio=1.0)
+    pos = relax(scene, [[0.5, 0.5], [1.49, 0.5], [0.995, 1.4]]).positions
+    path = stiffness_threshold(scene, pos, gamma_min=1e-5)
+    assert path.gammas[0] == pytest.approx(1e-5)
+    assert np.all(np.diff(path.gammas) > 0)
+    assert np.all(np.diff(np.log(path.gammas)) <= 0.02 + 1e-12)
+    assert path.centroids.shape == (path.gammas.size, 2)
+    assert path.centroids[0, 0] <= scene.width / 2 + 1e-12
+    assert math.isfinite(path.gamma_star) and path.gamma_star > scene.gamma
+    assert path.gammas[-1] < path.gamma_star <= path.gammas[-1] * (1 + 1e-3) + 1e-15
+    # independently of the sweep: followed to just below gamma*, the packing holds; one step
+    # past it, it is lost (not MS, or a jump of more than Delta R* / 10)
+    (below,) = _follow(scene, pos, [path.gamma_star * (1 - 2e-3)])
+    assert analyze(scene.with_gamma(path.gamma_star * (1 - 2e-3)), below).stable
+    above = scene.with_gamma(path.gamma_star * (1 + 2e-3))
+    res = minimize(above, below)
+    assert (not analyze(above, res.positions).stable
+            or np.linalg.norm(res.positions - below) > 1e-3)
+
+
+def test_stiffness_threshold_rejects_bad_input(ms_packing_n7):
+    scene, pos = ms_packing_n7
+    with pytest.raises(ValueError, match="gamma_min must be in"):
+        stiffness_threshold(scene, pos, gamma_min=1.0)
+    unstable = stiffness_threshold(scene, pos + 0.01)
+    assert math.isnan(unstable.gamma_star) and "not MS" in unstable.reason

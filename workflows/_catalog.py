@@ -1,0 +1,156 @@
+"""The in-memory catalog of states: merges the spectral, network and distance views of identity."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mspackings.enumerate import Scene
+from mspackings.graphs import SAME_MICROSTATE, distance
+from mspackings.stability import SPECTRUM_TOLERANCE, SpectrumIndex
+
+__all__ = ["Catalog", "counts_and_spreads", "NOT_MS", "NOT_CONVERGED", "UNWRITTEN"]
+
+NOT_MS, NOT_CONVERGED, UNWRITTEN = -1, -2, -9
+
+
+def counts_and_spreads(trial_state, trial_distance, n_states: int):
+    """Per-state counts and spreads (largest Delta R to the first packing) from the trial log."""
+    states = np.asarray(trial_state, dtype=np.int64)
+    ms = states >= 0
+    count = np.bincount(states[ms], minlength=n_states).astype(np.int64)
+    spread = np.zeros(n_states)
+    np.maximum.at(spread, states[ms], np.asarray(trial_distance, dtype=np.float64)[ms])
+    return count, spread
+
+
+class Catalog:
+    """States found so far, their counts, and the per-trial log, merged in strict trial order.
+
+    The spectrum is the key: an MS trial joins the lowest-numbered state whose *first* packing
+    matches its spectrum, else it founds a new state. The other views are checked, not used:
+    a trial with another network key than its state's first packing is an identity
+    disagreement; one further than Delta R* from it is a spread violation.
+    """
+
+    def __init__(self, scene: Scene, *, mirror: bool = True, tolerance: float = SPECTRUM_TOLERANCE):
+        self.scene = scene
+        self.mirror = mirror
+        self.index = SpectrumIndex(tolerance)
+        self.positions: list[np.ndarray] = []  # first packing of each state
+        self.rattlers: list[np.ndarray] = []
+        self.eigenvalues: list[np.ndarray] = []  # (2n,) NaN-padded
+        self.count: list[int] = []
+        self.first_trial: list[int] = []
+        self.graph_key: list[str] = []
+        self.spread: list[float] = []
+        self.trial_state: list[int] = []
+        self.trial_distance: list[float] = []
+        self.last_new_trial = -1
+        self.disagreements: list[int] = []
+        self.violations: list[int] = []
+
+    # --- sizes ---------------------------------------------------------------------------
+    @property
+    def trials_done(self) -> int:
+        return len(self.trial_state)
+
+    @property
+    def n_states(self) -> int:
+        return len(self.count)
+
+    @property
+    def ms_trials(self) -> int:
+        return int(sum(self.count))
+
+    def singletons(self) -> int:
+        return sum(1 for c in self.count if c == 1)
+
+    def saturated(self, factor: float) -> bool:
+        """MODEL.md: trials_done >= factor * (last_new_trial + 1), with at least one state."""
+        return self.n_states > 0 and self.trials_done >= factor * (self.last_new_trial + 1)
+
+    # --- merging -------------------------------------------------------------------------
+    def _add_state(self, trial, positions, rattlers, eigenvalues, key):
+        self.index.add(eigenvalues)
+        self.positions.append(np.array(positions, dtype=np.float64))
+        self.rattlers.append(np.array(rattlers, dtype=bool))
+        self.eigenvalues.append(np.array(eigenvalues, dtype=np.float64))
+        self.count.append(1)
+        self.first_trial.append(trial)
+        self.graph_key.append(key)
+        self.spread.append(0.0)
+        self.last_new_trial = trial
+        return self.n_states - 1
+
+    def merge_trial(self, trial, converged, stable, positions, rattlers, eigenvalues, key):
+        """Merge one trial; must be called for trial == trials_done (strict order)."""
+        if trial != self.trials_done:
+            raise ValueError(f"trials must be merged in order: expected {self.trials_done}, got {trial}")
+        if not converged:
+            self.trial_state.append(NOT_CONVERGED)
+            self.trial_distance.append(np.nan)
+            return
+        if not stable:
+            self.trial_state.append(NOT_MS)
+            self.trial_distance.append(np.nan)
+            return
+        state = self.index.find(eigenvalues)
+        if state < 0:
+            state = self._add_state(trial, positions, rattlers, eigenvalues, key)
+            self.trial_state.append(state)
+            self.trial_distance.append(0.0)
+            return
+        self.count[state] += 1
+        if key != self.graph_key[state]:
+            self.disagreements.append(trial)
+        d = distance(self.scene, self.positions[state], positions, rattlers_a=self.rattlers[state],
+                     rattlers_b=rattlers, mirror=self.mirror)
+        if d > self.spread[state]:
+            self.spread[state] = d
+        if d >= SAME_MICROSTATE:
+            self.violations.append(trial)
+        self.trial_state.append(state)
+        self.trial_distance.append(d)
+
+    def merge_batch(self, batch, stop: int | None = None, should_stop=None) -> int:
+        """Merge a batch in order; stops early when ``should_stop()`` turns true after a trial.
+
+        Returns the number of trials merged.
+        """
+        merged = 0
+        for row in range(batch.size):
+            trial = batch.start + row
+            if stop is not None and trial >= stop:
+                break
+            self.merge_trial(trial, bool(batch.converged[row]), bool(batch.stable[row]),
+                             batch.positions[row], batch.rattlers[row], batch.eigenvalues[row],
+                             batch.keys[row])
+            merged += 1
+            if should_stop is not None and should_stop():
+                break
+        return merged
+
+    # --- rebuilding (resume) -------------------------------------------------------------
+    @classmethod
+    def from_arrays(cls, scene, *, positions, rattlers, eigenvalues, first_trial, graph_key,
+                    trial_state, trial_distance, disagreements=(), violations=(), mirror=True,
+                    tolerance=SPECTRUM_TOLERANCE) -> "Catalog":
+        """Rebuild a catalog from stored arrays; counts and spreads come from the per-trial log."""
+        cat = cls(scene, mirror=mirror, tolerance=tolerance)
+        s = len(first_trial)
+        for lam in eigenvalues:
+            cat.index.add(lam)
+        cat.positions = list(np.array(positions, dtype=np.float64).reshape(s, scene.n, 2))
+        cat.rattlers = list(np.array(rattlers, dtype=bool).reshape(s, scene.n))
+        cat.eigenvalues = list(np.array(eigenvalues, dtype=np.float64).reshape(s, 2 * scene.n))
+        cat.first_trial = [int(t) for t in first_trial]
+        cat.graph_key = [str(k) for k in graph_key]
+        count, spread = counts_and_spreads(trial_state, trial_distance, s)
+        cat.count = count.tolist()
+        cat.spread = spread.tolist()
+        cat.trial_state = np.asarray(trial_state, dtype=np.int64).tolist()
+        cat.trial_distance = np.asarray(trial_distance, dtype=np.float64).tolist()
+        cat.last_new_trial = max(cat.first_trial) if s else -1
+        cat.disagreements = [int(t) for t in disagreements]
+        cat.violations = [int(t) for t in violations]
+        return cat

@@ -1,0 +1,226 @@
+"""The Zarr v3 catalog store: layout, commits, locking, resume (README, "Store format")."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import sys
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import zarr
+
+from ._catalog import UNWRITTEN, counts_and_spreads
+
+__all__ = ["FORMAT", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore"]
+
+FORMAT = "mspackings-catalog/1"
+STATE_CHUNK = 1024
+TRIAL_CHUNK = 65536
+COMMIT_CHUNK = 4096
+#: Environment variable for tests: "<point>:<k>" kills the process at the k-th commit
+#: (1-based) at point "before-arrays", "after-arrays" or "after-attrs".
+KILL_VARIABLE = "MSPACKINGS_KILL_AT"
+
+
+class StoreError(ValueError):
+    """A store that cannot be used: not a catalog, another format, in use, a file."""
+
+
+@dataclass(frozen=True)
+class StoredCatalog:
+    """A catalog read from a store: attributes and arrays cut to the committed rows."""
+
+    path: str
+    attrs: dict
+    states: dict
+    trials: dict
+    commits: dict
+
+
+def _check_path(path) -> Path:
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise StoreError(f"store {str(p)!r} is a file, not a store directory")
+    return p
+
+
+def _read_attrs(p: Path) -> dict:
+    if not (p / "zarr.json").exists():
+        raise StoreError(f"{str(p)!r} is not an mspackings catalog (no zarr.json)")
+    try:
+        group = zarr.open_group(str(p), mode="r", use_consolidated=False)
+    except Exception as exc:  # noqa: BLE001 - any unreadable store is one error
+        raise StoreError(f"{str(p)!r} is not a readable Zarr group: {exc}") from None
+    attrs = dict(group.attrs)
+    if attrs.get("format") != FORMAT:
+        raise StoreError(f"{str(p)!r} has format {attrs.get('format')!r}; this version reads {FORMAT!r} only")
+    return attrs
+
+
+def open_catalog(path) -> StoredCatalog:
+    """Open a catalog store read-only.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The store directory.
+
+    Returns
+    -------
+    StoredCatalog
+        ``attrs`` (a dict) and the arrays of ``states/``, ``trials/`` and ``commits/`` as NumPy
+        arrays cut to the committed rows (``n_states``, ``trials_done``, the commit count).
+
+    Raises
+    ------
+    StoreError
+        If the path is not a catalog of format ``mspackings-catalog/1``.
+    """
+    p = _check_path(path)
+    attrs = _read_attrs(p)
+    group = zarr.open_group(str(p), mode="r", use_consolidated=False)
+    s, t, c = attrs["n_states"], attrs["trials_done"], attrs["n_commits"]
+
+    def cut(sub, rows):
+        g = group[sub]
+        return {name: np.asarray(arr[:rows]) for name, arr in g.arrays()}
+
+    states, trials = cut("states", s), cut("trials", t)
+    # counts and spreads follow from the per-trial log, which a commit writes before its
+    # attributes; the stored columns may run ahead of the commit point after a kill
+    states["count"], states["spread"] = counts_and_spreads(trials["state"], trials["distance"], s)
+    return StoredCatalog(str(p), attrs, states, trials, cut("commits", c))
+
+
+@contextmanager
+def store_lock(path):
+    """Hold an exclusive ``flock`` on the store directory itself (freed by the kernel on death)."""
+    fd = os.open(str(path), os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StoreError(f"store {str(path)!r} is in use by another campaign") from None
+        yield
+    finally:
+        os.close(fd)
+
+
+def _maybe_kill(point: str, commit_number: int):
+    spec = os.environ.get(KILL_VARIABLE)
+    if spec:
+        where, _, k = spec.partition(":")
+        if where == point and int(k or 1) == commit_number:
+            sys.stderr.flush()
+            os.kill(os.getpid(), 9)
+
+
+class CatalogStore:
+    """Writer of one catalog store; only the campaign's client writes."""
+
+    def __init__(self, path: Path, group):
+        self.path = path
+        self.group = group
+        self.commits = int(group.attrs.get("n_commits", 0))
+
+    # --- creation and opening ------------------------------------------------------------
+    @classmethod
+    def create(cls, path, n: int, attrs: dict) -> "CatalogStore":
+        p = Path(path)
+        group = zarr.open_group(str(p), mode="w-", zarr_format=3)
+        states = group.create_group("states")
+        f8 = dict(dtype="float64", fill_value=np.nan)
+        states.create_array("positions", shape=(0, n, 2), chunks=(STATE_CHUNK, n, 2), **f8)
+        states.create_array("rattlers", shape=(0, n), chunks=(STATE_CHUNK, n), dtype="bool", fill_value=False)
+        states.create_array("eigenvalues", shape=(0, 2 * n), chunks=(STATE_CHUNK, 2 * n), **f8)
+        states.create_array("count", shape=(0,), chunks=(STATE_CHUNK,), dtype="int64", fill_value=0)
+        states.create_array("first_trial", shape=(0,), chunks=(STATE_CHUNK,), dtype="int64", fill_value=-1)
+        states.create_array("graph_key", shape=(0,), chunks=(STATE_CHUNK,), dtype=str)
+        states.create_array("spread", shape=(0,), chunks=(STATE_CHUNK,), **f8)
+        trials = group.create_group("trials")
+        trials.create_array("state", shape=(0,), chunks=(TRIAL_CHUNK,), dtype="int32", fill_value=UNWRITTEN)
+        trials.create_array("distance", shape=(0,), chunks=(TRIAL_CHUNK,), **f8)
+        commits = group.create_group("commits")
+        for name, dtype in (("trials_done", "int64"), ("n_states", "int64"), ("wall_seconds", "float64")):
+            commits.create_array(name, shape=(0,), chunks=(COMMIT_CHUNK,), dtype=dtype,
+                                 fill_value=np.nan if dtype == "float64" else -1)
+        group.attrs.update({**attrs, "format": FORMAT, "trials_done": 0, "n_states": 0,
+                            "n_commits": 0, "last_new_trial": -1, "saturated": False,
+                            "wall_seconds": 0.0})
+        return cls(p, group)
+
+    @classmethod
+    def open_for_resume(cls, path) -> "CatalogStore":
+        """Open an existing store, remove partial files a kill left, cut arrays to the commit."""
+        p = _check_path(path)
+        attrs = _read_attrs(p)
+        for partial in p.rglob("*.partial"):
+            partial.unlink(missing_ok=True)
+        group = zarr.open_group(str(p), mode="r+", use_consolidated=False)
+        store = cls(p, group)
+        store._cut(attrs["trials_done"], attrs["n_states"], attrs["n_commits"])
+        return store
+
+    def _cut(self, t: int, s: int, c: int):
+        g = self.group
+        for name, arr in g["states"].arrays():
+            if arr.shape[0] != s:
+                arr.resize((s,) + arr.shape[1:])
+        for name, arr in g["trials"].arrays():
+            if arr.shape[0] != t:
+                arr.resize((t,))
+        for name, arr in g["commits"].arrays():
+            if arr.shape[0] != c:
+                arr.resize((c,))
+
+    def read(self) -> StoredCatalog:
+        return open_catalog(self.path)
+
+    # --- commits -------------------------------------------------------------------------
+    def commit(self, catalog, attrs: dict, wall_seconds: float):
+        """Append new rows, update counts and spreads, log the commit, then write the attributes.
+
+        The attribute write is the commit point: readers and resumes use rows below
+        ``trials_done`` and ``n_states`` only.
+        """
+        g = self.group
+        number = self.commits + 1
+        _maybe_kill("before-arrays", number)
+        t0 = g["trials/state"].shape[0]
+        s0 = g["states/count"].shape[0]
+        t1, s1 = catalog.trials_done, catalog.n_states
+        if t1 > t0:
+            for name, values in (("state", np.asarray(catalog.trial_state[t0:t1], dtype=np.int32)),
+                                 ("distance", np.asarray(catalog.trial_distance[t0:t1]))):
+                arr = g[f"trials/{name}"]
+                arr.resize((t1,))
+                arr[t0:t1] = values
+        if s1 > s0:
+            new = {
+                "positions": np.array(catalog.positions[s0:s1]),
+                "rattlers": np.array(catalog.rattlers[s0:s1]),
+                "eigenvalues": np.array(catalog.eigenvalues[s0:s1]),
+                "first_trial": np.asarray(catalog.first_trial[s0:s1], dtype=np.int64),
+                "graph_key": np.array(catalog.graph_key[s0:s1], dtype=object),
+            }
+            for name, values in new.items():
+                arr = g[f"states/{name}"]
+                arr.resize((s1,) + arr.shape[1:])
+                arr[s0:s1] = values
+            for name in ("count", "spread"):
+                g[f"states/{name}"].resize((s1,))
+        if s1:
+            g["states/count"][:s1] = np.asarray(catalog.count, dtype=np.int64)
+            g["states/spread"][:s1] = np.asarray(catalog.spread, dtype=np.float64)
+        for name, value in (("trials_done", t1), ("n_states", s1), ("wall_seconds", wall_seconds)):
+            arr = g[f"commits/{name}"]
+            arr.resize((number,))
+            arr[number - 1] = value
+        _maybe_kill("after-arrays", number)
+        g.attrs.update({**attrs, "trials_done": t1, "n_states": s1, "n_commits": number,
+                        "wall_seconds": wall_seconds})
+        self.commits = number
+        _maybe_kill("after-attrs", number)

@@ -1,0 +1,311 @@
+"""The ``mspackings`` command line: campaign, states, info, bench.
+
+Errors are one line, ``mspackings: error: ...``, never a traceback. Exit codes: 0 done; 1 a
+runtime failure after committing what was done; 2 bad input, a store of another format or in
+use; 130 on SIGINT or SIGTERM, after committing.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")  # BLAS on one thread in the client too
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+PROG = "mspackings"
+#: The embedded default scene of ``mspackings campaign STORE`` (see README).
+DEFAULT_SCENE = {"n": 4, "width": 2.65}
+SCENE_OPTIONS = ("n", "width", "height", "ratio", "gamma", "fmax")
+
+
+class UsageError(Exception):
+    """Bad input: exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    return value
+
+
+def _float(text):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description="Enumerate mechanically stable packings of disks.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    c = sub.add_parser("campaign", help="run or resume a saturation campaign into STORE")
+    c.add_argument("store")
+    scene = c.add_argument_group("scene (for a new store; must match a resumed one)")
+    scene.add_argument("--n", type=_positive_int)
+    scene.add_argument("--width", type=_float)
+    scene.add_argument("--height", type=_float)
+    scene.add_argument("--ratio", type=_float)
+    scene.add_argument("--gamma", type=_float)
+    scene.add_argument("--fmax", type=_float)
+    c.add_argument("--protocol", choices=["deposition"], default=None)
+    c.add_argument("--max-steps", type=_positive_int, default=None, help="step budget of a trial")
+    c.add_argument("--seed", type=_positive_int)
+    c.add_argument("--no-mirror", action="store_true", default=None,
+                   help="keep a packing and its mirror image apart (identity option)")
+    c.add_argument("--batch-size", type=_positive_int, default=32)
+    c.add_argument("--min-trials", type=_positive_int, default=100)
+    c.add_argument("--max-trials", type=_positive_int, default=10_000_000)
+    c.add_argument("--saturation-factor", type=_float, default=None)
+    where = c.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_int, default=None)
+    where.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
+    c.add_argument("--connect-timeout", type=_float, default=10.0)
+    c.add_argument("--commit-interval", type=_float, default=5.0)
+    c.add_argument("--json", action="store_true")
+    loud = c.add_mutually_exclusive_group()
+    loud.add_argument("-v", "--verbose", action="store_true")
+    loud.add_argument("-q", "--quiet", action="store_true")
+
+    s = sub.add_parser("states", help="the catalog of STORE as a table")
+    s.add_argument("store")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--by-network", action="store_true")
+
+    i = sub.add_parser("info", help="scene, protocol, seed, versions, progress of STORE")
+    i.add_argument("store")
+    i.add_argument("--json", action="store_true")
+
+    b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
+    b.add_argument("what", choices=["deposit", "scaling"])
+    b.add_argument("--trials", type=_positive_int, default=None)
+    return parser
+
+
+# --- campaign ------------------------------------------------------------------------------
+def _scene_and_protocol(args):
+    from mspackings.enumerate import Deposition, Scene
+
+    given = {k: getattr(args, k) for k in SCENE_OPTIONS if getattr(args, k) is not None}
+    store_exists = os.path.isdir(args.store) and os.path.exists(os.path.join(args.store, "zarr.json"))
+    if store_exists:
+        from mspackings.workflows import StoreError
+        from mspackings.workflows._store import _read_attrs
+        try:
+            attrs = _read_attrs(Path(args.store))
+        except StoreError as exc:
+            raise UsageError(str(exc)) from None
+        stored = attrs["scene"]
+        for key, value in given.items():
+            if stored.get(key) != value:
+                raise UsageError(f"--{key} {value:g} differs from the store's {key} = {stored.get(key)!r}; "
+                                 f"a resumed campaign keeps its scene")
+        scene = None
+        protocol = None
+        if args.max_steps is not None:
+            if attrs["protocol"].get("max_steps") != args.max_steps:
+                raise UsageError("--max-steps differs from the store's protocol")
+    else:
+        try:
+            scene = Scene(**{**DEFAULT_SCENE, **given})
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        protocol = Deposition(**({} if args.max_steps is None else {"max_steps": args.max_steps}))
+    return scene, protocol
+
+
+def _progress_printer(quiet: bool, verbose: bool):
+    if quiet:
+        return None
+    tty = sys.stderr.isatty()
+    state = {"last": 0.0}
+
+    def show(snap):
+        now = time.monotonic()
+        line = (f"trials {snap['trials_done']:>9d}  {snap['trials_per_second']:7.1f}/s  "
+                f"states {snap['n_states']:>6d}  last new {snap['last_new_trial']:>8d}  "
+                f"P(new) {snap['p_new']:.2e}")
+        if tty:
+            sys.stderr.write("\r" + line)
+            sys.stderr.flush()
+        elif verbose or now - state["last"] >= 10.0:
+            state["last"] = now
+            sys.stderr.write(line + "\n")
+    return show
+
+
+def _connect(args):
+    from distributed import Client
+    address = args.scheduler
+    try:
+        if os.path.isfile(address):
+            return Client(scheduler_file=address, timeout=args.connect_timeout)
+        return Client(address, timeout=args.connect_timeout)
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"--scheduler {address}: no answer within {args.connect_timeout:g} s ({exc})") from None
+
+
+def cmd_campaign(args) -> int:
+    from mspackings.workflows import StoreError, run_campaign
+    from mspackings.enumerate import TimeStepError
+
+    if args.connect_timeout <= 0:
+        raise UsageError(f"--connect-timeout must be > 0, got {args.connect_timeout:g}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be an integer >= 1, got {args.workers}")
+    if args.batch_size < 1:
+        raise UsageError(f"--batch-size must be an integer >= 1, got {args.batch_size}")
+    if args.max_trials < 1 or args.min_trials < 0:
+        raise UsageError("--max-trials must be >= 1 and --min-trials >= 0")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be an integer >= 0, got {args.seed}")
+    if os.path.exists(args.store) and not os.path.isdir(args.store):
+        raise UsageError(f"store {args.store!r} is a file, not a store directory")
+    scene, protocol = _scene_and_protocol(args)
+    factor = 10.0 if args.saturation_factor is None else args.saturation_factor
+    if not (math.isfinite(factor) and factor >= 1):
+        raise UsageError(f"--saturation-factor must be a finite number >= 1, got {factor:g}")
+    client = _connect(args) if args.scheduler else None
+    try:
+        result = run_campaign(
+            scene, args.store, seed=args.seed, client=client, protocol=protocol,
+            batch_size=args.batch_size, min_trials=args.min_trials, max_trials=args.max_trials,
+            saturation_factor=factor, workers=args.workers or 2,
+            commit_interval=args.commit_interval, mirror=None if args.no_mirror is None else False,
+            progress=_progress_printer(args.quiet, args.verbose))
+    except (StoreError, ValueError) as exc:
+        if isinstance(exc, TimeStepError):
+            raise
+        raise UsageError(str(exc)) from None
+    finally:
+        if client is not None:
+            client.close()
+    if not args.quiet and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    summary = result.to_dict()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{result.stopped}: {result.trials_done} trials, {result.n_states} states, last new "
+              f"state at trial {result.last_new_trial}, {result.wall_seconds:.1f} s "
+              f"({result.trials_per_second:.1f} trials/s this run), saturated={result.saturated}")
+    return 130 if result.stopped == "interrupted" else 0
+
+
+# --- states and info -----------------------------------------------------------------------
+def _open(store):
+    from mspackings.workflows import StoreError, open_catalog
+    try:
+        return open_catalog(store)
+    except StoreError as exc:
+        raise UsageError(str(exc)) from None
+    except FileNotFoundError:
+        raise UsageError(f"store {store!r} does not exist") from None
+
+
+def state_rows(cat) -> list[dict]:
+    st = cat.states
+    ms = int(st["count"].sum())
+    rows = []
+    n = cat.attrs["scene"]["n"]
+    for k in range(cat.attrs["n_states"]):
+        lam = st["eigenvalues"][k]
+        rows.append({"state": k, "count": int(st["count"][k]),
+                     "probability": float(st["count"][k]) / ms if ms else math.nan,
+                     "rattlers": int(st["rattlers"][k].sum()),
+                     "modes": int((~np.isnan(lam)).sum()),
+                     "graph_key": str(st["graph_key"][k]), "first_trial": int(st["first_trial"][k]),
+                     "spread": float(st["spread"][k]), "n": n})
+    return rows
+
+
+def cmd_states(args) -> int:
+    from mspackings.enumerate import Scene
+    from mspackings.graphs import group_by_network
+    cat = _open(args.store)
+    rows = state_rows(cat)
+    if args.by_network:
+        scene = Scene.from_dict(cat.attrs["scene"])
+        groups = group_by_network(scene, cat.states["graph_key"], cat.states["positions"],
+                                  cat.states["rattlers"], mirror=cat.attrs["identity"]["mirror"])
+        out = [{"graph_key": g.key, "states": list(g.states),
+                "count": int(sum(rows[s]["count"] for s in g.states)),
+                "max_distance": g.max_distance} for g in groups]
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(f"{'states':>8} {'count':>8} {'max dR':>10}  graph key / states")
+            for g in out:
+                print(f"{len(g['states']):8d} {g['count']:8d} {g['max_distance']:10.3g}  "
+                      f"{g['graph_key'][-24:]}  {g['states']}")
+        return 0
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    print(f"{'state':>6} {'count':>9} {'prob':>9} {'ratt':>4} {'modes':>5} {'first':>8} {'spread':>9}  graph key")
+    for r in rows:
+        print(f"{r['state']:6d} {r['count']:9d} {r['probability']:9.3g} {r['rattlers']:4d} "
+              f"{r['modes']:5d} {r['first_trial']:8d} {r['spread']:9.2g}  ...{r['graph_key'][-20:]}")
+    return 0
+
+
+def cmd_info(args) -> int:
+    cat = _open(args.store)
+    a = cat.attrs
+    keys = ("format", "scene", "protocol", "seed", "identity", "versions", "trials_done",
+            "n_states", "last_new_trial", "saturation_factor", "saturated", "wall_seconds",
+            "identity_disagreements", "spread_violations")
+    info = {k: a.get(k) for k in keys}
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    for k in keys:
+        v = info[k]
+        if isinstance(v, dict) and "trials" in v:
+            v = f"{v['count']} (trials {v['trials'][:10]}{'...' if v['count'] > 10 else ''})"
+        print(f"{k:>24}: {v}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from mspackings.workflows import bench
+    return bench.main([args.what] + ([] if args.trials is None else ["--trials", str(args.trials)]))
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``mspackings`` command."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        handler = {"campaign": cmd_campaign, "states": cmd_states, "info": cmd_info,
+                   "bench": cmd_bench}[args.command]
+        return handler(args)
+    except UsageError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - a runtime failure is one line, exit 1
+        print(f"{PROG}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
