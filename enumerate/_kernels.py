@@ -1,10 +1,11 @@
 """Compiled kernels of the disk model: forces, energy, Hessian, Newton polish, damped dynamics.
 
-Pure functions over arrays. :func:`kernels` builds one set per scene *structure* (walls, gravity,
-damping present or not): those flags are compile-time constants, so a kernel without walls carries
-no wall terms, while every numeric parameter (gamma, width, ...) is a run-time argument and a sweep
-over gamma compiles nothing new. No fastmath and no parallel reductions: a trial is bit-identical
-wherever it runs.
+Pure functions over arrays. The scene's *structure* (walls, gravity, damping present or not) is
+passed as three booleans that :func:`kernels` freezes into compile-time literals: each
+structure gets its own machine code, and a kernel without walls
+carries no wall terms, while every numeric parameter (gamma, width, ...) is a run-time argument,
+so a sweep over gamma compiles nothing new. No fastmath and no parallel reductions: a trial is
+bit-identical wherever it runs. :func:`kernels` binds one structure.
 
 Model (MODEL.md): pair V = (1/2)(1 - r/s)^2 for r < s = (d_i + d_j)/2; wall V = (eps_w/2)(1 - h/a)^2
 for h < a = d_i/2; gravity -m_i g y; contact damping -b (v_ij . n) n and -b (v_i . n) n.
@@ -16,261 +17,299 @@ import functools
 import math
 from types import SimpleNamespace
 
-from ._jit import jit
 import numpy as np
+
+from ._jit import jit
 
 CONVERGED, BUDGET, BLOWUP = 0, 1, 2
 #: Steps between two energy checks of the integrator (blow-up detection).
 ENERGY_CHECK_EVERY = 1024
 
 
+@jit
+def _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, damping):
+    """Conservative forces into ``fc``, conservative plus damping into ``ft``; max |fc|^2."""
+    n = pos.shape[0]
+    for i in range(n):
+        fc[i, 0] = 0.0
+        fc[i, 1] = -mass[i] * g if gravity else 0.0
+        ft[i, 0] = 0.0
+        ft[i, 1] = 0.0
+    for i in range(n):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        ai = 0.5 * diam[i]
+        for j in range(i + 1, n):
+            s = ai + 0.5 * diam[j]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < s * s:
+                r = math.sqrt(r2)
+                nx = dx / r
+                ny = dy / r
+                f = (1.0 - r / s) / s
+                fc[i, 0] += f * nx
+                fc[i, 1] += f * ny
+                fc[j, 0] -= f * nx
+                fc[j, 1] -= f * ny
+                if damping:
+                    vn = b * ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny)
+                    ft[i, 0] -= vn * nx
+                    ft[i, 1] -= vn * ny
+                    ft[j, 0] += vn * nx
+                    ft[j, 1] += vn * ny
+        if walls:
+            if xi < ai:
+                fc[i, 0] += eps_w * (1.0 - xi / ai) / ai
+                if damping:
+                    ft[i, 0] -= b * vel[i, 0]
+            h = width - xi
+            if h < ai:
+                fc[i, 0] -= eps_w * (1.0 - h / ai) / ai
+                if damping:
+                    ft[i, 0] -= b * vel[i, 0]
+            if yi < ai:
+                fc[i, 1] += eps_w * (1.0 - yi / ai) / ai
+                if damping:
+                    ft[i, 1] -= b * vel[i, 1]
+    worst = 0.0
+    for i in range(n):
+        f2 = fc[i, 0] * fc[i, 0] + fc[i, 1] * fc[i, 1]
+        if f2 > worst:
+            worst = f2
+        ft[i, 0] += fc[i, 0]
+        ft[i, 1] += fc[i, 1]
+    return worst
+
+@jit
+def _conservative_forces(pos, diam, mass, width, g, eps_w, fc, walls, gravity, damping):
+    """Forces of springs, walls and gravity into ``fc``; returns max |fc|^2."""
+    ft = np.empty_like(fc)
+    return _forces(pos, pos, diam, mass, width, g, eps_w, 0.0, fc, ft, walls, gravity, damping)
+
+@jit
+def _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping):
+    """Energy of springs, walls and gravity (zero of gravity at y = 0)."""
+    n = pos.shape[0]
+    e = 0.0
+    for i in range(n):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        ai = 0.5 * diam[i]
+        if gravity:
+            e += mass[i] * g * yi
+        for j in range(i + 1, n):
+            s = ai + 0.5 * diam[j]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < s * s:
+                u = 1.0 - math.sqrt(r2) / s
+                e += 0.5 * u * u
+        if walls:
+            for h in (xi, width - xi, yi):
+                if h < ai:
+                    u = 1.0 - h / ai
+                    e += 0.5 * eps_w * u * u
+    return e
+
+@jit
+def _hessian(pos, diam, width, eps_w, min_force, keep, out, walls, gravity, damping):
+    """Hessian (2n, 2n) of pair and wall energy over contacts whose force exceeds min_force.
+
+    Contacts of disks with ``keep[i]`` False are left out (rattlers removed).
+    """
+    n = pos.shape[0]
+    out[:, :] = 0.0
+    for i in range(n):
+        if not keep[i]:
+            continue
+        ai = 0.5 * diam[i]
+        for j in range(i + 1, n):
+            if not keep[j]:
+                continue
+            s = ai + 0.5 * diam[j]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 >= s * s:
+                continue
+            r = math.sqrt(r2)
+            f = (1.0 - r / s) / s
+            if f <= min_force:
+                continue
+            nx = dx / r
+            ny = dy / r
+            kn = 1.0 / (s * s)
+            kt = -f / r  # V'(r)/r: the stress term, a negative transverse stiffness
+            kxx = kn * nx * nx + kt * (1.0 - nx * nx)
+            kyy = kn * ny * ny + kt * (1.0 - ny * ny)
+            kxy = (kn - kt) * nx * ny
+            a = 2 * i
+            c = 2 * j
+            out[a, a] += kxx
+            out[a + 1, a + 1] += kyy
+            out[a, a + 1] += kxy
+            out[a + 1, a] += kxy
+            out[c, c] += kxx
+            out[c + 1, c + 1] += kyy
+            out[c, c + 1] += kxy
+            out[c + 1, c] += kxy
+            out[a, c] -= kxx
+            out[a + 1, c + 1] -= kyy
+            out[a, c + 1] -= kxy
+            out[a + 1, c] -= kxy
+            out[c, a] -= kxx
+            out[c + 1, a + 1] -= kyy
+            out[c, a + 1] -= kxy
+            out[c + 1, a] -= kxy
+        if walls:
+            kw = eps_w / (ai * ai)
+            x = pos[i, 0]
+            for h, axis in ((x, 0), (width - x, 0), (pos[i, 1], 1)):
+                if h < ai and eps_w * (1.0 - h / ai) / ai > min_force:
+                    out[2 * i + axis, 2 * i + axis] += kw
+
+@jit
+def _overlaps(pos, diam, width, pairs, wall, walls, gravity, damping):
+    """Geometric overlaps: pairs (n, n) and wall (n, 3) [left, right, floor] as booleans."""
+    n = pos.shape[0]
+    for i in range(n):
+        ai = 0.5 * diam[i]
+        for j in range(i + 1, n):
+            s = ai + 0.5 * diam[j]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            pairs[i, j] = dx * dx + dy * dy < s * s
+        if walls:
+            wall[i, 0] = pos[i, 0] < ai
+            wall[i, 1] = width - pos[i, 0] < ai
+            wall[i, 2] = pos[i, 1] < ai
+
+@jit
+def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, damping):
+    """Newton's method on the current contact network; True and ``pos`` updated on success.
+
+    Success means every net force is below ``fmax`` while the set of overlapping pairs and
+    wall contacts never changed; otherwise ``pos`` is left as it was.
+    """
+    n = pos.shape[0]
+    x = pos.copy()
+    fc = np.empty((n, 2))
+    hess = np.empty((2 * n, 2 * n))
+    pairs0 = np.zeros((n, n), dtype=np.bool_)
+    wall0 = np.zeros((n, 3), dtype=np.bool_)
+    pairs = np.zeros((n, n), dtype=np.bool_)
+    wall = np.zeros((n, 3), dtype=np.bool_)
+    keep = np.ones(n, dtype=np.bool_)
+    _overlaps(x, diam, width, pairs0, wall0, walls, gravity, damping)
+    for _ in range(max_iter):
+        _hessian(x, diam, width, eps_w, 0.0, keep, hess, walls, gravity, damping)
+        _conservative_forces(x, diam, mass, width, g, eps_w, fc, walls, gravity, damping)
+        step = np.linalg.lstsq(hess, fc.reshape(2 * n), -1.0)[0]
+        if not np.all(np.isfinite(step)) or np.max(np.abs(step)) > 0.05:
+            return False
+        for i in range(n):
+            x[i, 0] += step[2 * i]
+            x[i, 1] += step[2 * i + 1]
+        _overlaps(x, diam, width, pairs, wall, walls, gravity, damping)
+        if np.any(pairs != pairs0) or np.any(wall != wall0):
+            return False
+        if _conservative_forces(x, diam, mass, width, g, eps_w, fc, walls, gravity, damping) < fmax * fmax:
+            pos[:, :] = x
+            return True
+    return False
+
+@jit
+def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
+              energy_limit, newton_force, newton_every, newton_iter, walls, gravity, damping):
+    """Damped velocity Verlet from (pos, vel) until every conservative force is below fmax.
+
+    ``pos`` and ``vel`` are updated in place. Once the largest force is below
+    ``newton_force`` (and at most every ``newton_every`` steps) Newton's method on the
+    current contact network is tried; the trajectory up to that point is the plain one.
+    Returns (status, steps, max |F|^2): status CONVERGED, BUDGET or BLOWUP.
+    """
+    n = pos.shape[0]
+    fc = np.empty((n, 2))
+    ft = np.empty((n, 2))
+    inv_m = 1.0 / mass
+    half = 0.5 * dt
+    worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, damping)
+    if worst < fmax * fmax:
+        return CONVERGED, 0, worst
+    last_try = -newton_every
+    for step in range(1, max_steps + 1):
+        for i in range(n):
+            vel[i, 0] += half * ft[i, 0] * inv_m[i]
+            vel[i, 1] += half * ft[i, 1] * inv_m[i]
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+        worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, damping)
+        for i in range(n):
+            vel[i, 0] += half * ft[i, 0] * inv_m[i]
+            vel[i, 1] += half * ft[i, 1] * inv_m[i]
+        if worst < fmax * fmax:
+            return CONVERGED, step, worst
+        if worst < newton_force * newton_force and step - last_try >= newton_every:
+            last_try = step
+            if _newton(pos, diam, mass, width, g, eps_w, fmax, newton_iter, walls, gravity, damping):
+                vel[:, :] = 0.0
+                return CONVERGED, step, _conservative_forces(pos, diam, mass, width, g, eps_w, fc, walls, gravity, damping)
+        if step % ENERGY_CHECK_EVERY == 0:
+            e = _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping)
+            for i in range(n):
+                e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2)
+            if not e <= energy_limit:
+                return BLOWUP, step, worst
+    return BUDGET, max_steps, worst
+
+
+# --- entry points: one set per structure, the flags frozen in as compile-time constants ----
 @functools.cache
 def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
-    """Compiled kernels for one scene structure (memoised; compiled lazily on first call)."""
+    """The kernels of one scene structure (compiled lazily on first call, cached on disk).
+
+    The flags are closure constants, so the implementations are compiled with them as literals
+    and their dead branches removed; the closures hold nothing else, which keeps the on-disk
+    cache valid across processes.
+    """
+    W, G, D = bool(walls), bool(gravity), bool(damping)
 
     @jit
     def forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft):
-        """Conservative forces into ``fc``, conservative plus damping into ``ft``; max |fc|^2."""
-        n = pos.shape[0]
-        for i in range(n):
-            fc[i, 0] = 0.0
-            fc[i, 1] = -mass[i] * g if gravity else 0.0
-            ft[i, 0] = 0.0
-            ft[i, 1] = 0.0
-        for i in range(n):
-            xi = pos[i, 0]
-            yi = pos[i, 1]
-            ai = 0.5 * diam[i]
-            for j in range(i + 1, n):
-                s = ai + 0.5 * diam[j]
-                dx = xi - pos[j, 0]
-                dy = yi - pos[j, 1]
-                r2 = dx * dx + dy * dy
-                if r2 < s * s:
-                    r = math.sqrt(r2)
-                    nx = dx / r
-                    ny = dy / r
-                    f = (1.0 - r / s) / s
-                    fc[i, 0] += f * nx
-                    fc[i, 1] += f * ny
-                    fc[j, 0] -= f * nx
-                    fc[j, 1] -= f * ny
-                    if damping:
-                        vn = b * ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny)
-                        ft[i, 0] -= vn * nx
-                        ft[i, 1] -= vn * ny
-                        ft[j, 0] += vn * nx
-                        ft[j, 1] += vn * ny
-            if walls:
-                if xi < ai:
-                    fc[i, 0] += eps_w * (1.0 - xi / ai) / ai
-                    if damping:
-                        ft[i, 0] -= b * vel[i, 0]
-                h = width - xi
-                if h < ai:
-                    fc[i, 0] -= eps_w * (1.0 - h / ai) / ai
-                    if damping:
-                        ft[i, 0] -= b * vel[i, 0]
-                if yi < ai:
-                    fc[i, 1] += eps_w * (1.0 - yi / ai) / ai
-                    if damping:
-                        ft[i, 1] -= b * vel[i, 1]
-        worst = 0.0
-        for i in range(n):
-            f2 = fc[i, 0] * fc[i, 0] + fc[i, 1] * fc[i, 1]
-            if f2 > worst:
-                worst = f2
-            ft[i, 0] += fc[i, 0]
-            ft[i, 1] += fc[i, 1]
-        return worst
+        return _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, W, G, D)
 
     @jit
     def conservative_forces(pos, diam, mass, width, g, eps_w, fc):
-        """Forces of springs, walls and gravity into ``fc``; returns max |fc|^2."""
-        ft = np.empty_like(fc)
-        return forces(pos, pos, diam, mass, width, g, eps_w, 0.0, fc, ft)
+        return _conservative_forces(pos, diam, mass, width, g, eps_w, fc, W, G, D)
 
     @jit
     def potential_energy(pos, diam, mass, width, g, eps_w):
-        """Energy of springs, walls and gravity (zero of gravity at y = 0)."""
-        n = pos.shape[0]
-        e = 0.0
-        for i in range(n):
-            xi = pos[i, 0]
-            yi = pos[i, 1]
-            ai = 0.5 * diam[i]
-            if gravity:
-                e += mass[i] * g * yi
-            for j in range(i + 1, n):
-                s = ai + 0.5 * diam[j]
-                dx = xi - pos[j, 0]
-                dy = yi - pos[j, 1]
-                r2 = dx * dx + dy * dy
-                if r2 < s * s:
-                    u = 1.0 - math.sqrt(r2) / s
-                    e += 0.5 * u * u
-            if walls:
-                for h in (xi, width - xi, yi):
-                    if h < ai:
-                        u = 1.0 - h / ai
-                        e += 0.5 * eps_w * u * u
-        return e
+        return _potential_energy(pos, diam, mass, width, g, eps_w, W, G, D)
 
     @jit
     def hessian(pos, diam, width, eps_w, min_force, keep, out):
-        """Hessian (2n, 2n) of pair and wall energy over contacts whose force exceeds min_force.
-
-        Contacts of disks with ``keep[i]`` False are left out (rattlers removed).
-        """
-        n = pos.shape[0]
-        out[:, :] = 0.0
-        for i in range(n):
-            if not keep[i]:
-                continue
-            ai = 0.5 * diam[i]
-            for j in range(i + 1, n):
-                if not keep[j]:
-                    continue
-                s = ai + 0.5 * diam[j]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                r2 = dx * dx + dy * dy
-                if r2 >= s * s:
-                    continue
-                r = math.sqrt(r2)
-                f = (1.0 - r / s) / s
-                if f <= min_force:
-                    continue
-                nx = dx / r
-                ny = dy / r
-                kn = 1.0 / (s * s)
-                kt = -f / r  # V'(r)/r: the stress term, a negative transverse stiffness
-                kxx = kn * nx * nx + kt * (1.0 - nx * nx)
-                kyy = kn * ny * ny + kt * (1.0 - ny * ny)
-                kxy = (kn - kt) * nx * ny
-                a = 2 * i
-                c = 2 * j
-                out[a, a] += kxx
-                out[a + 1, a + 1] += kyy
-                out[a, a + 1] += kxy
-                out[a + 1, a] += kxy
-                out[c, c] += kxx
-                out[c + 1, c + 1] += kyy
-                out[c, c + 1] += kxy
-                out[c + 1, c] += kxy
-                out[a, c] -= kxx
-                out[a + 1, c + 1] -= kyy
-                out[a, c + 1] -= kxy
-                out[a + 1, c] -= kxy
-                out[c, a] -= kxx
-                out[c + 1, a + 1] -= kyy
-                out[c, a + 1] -= kxy
-                out[c + 1, a] -= kxy
-            if walls:
-                kw = eps_w / (ai * ai)
-                x = pos[i, 0]
-                for h, axis in ((x, 0), (width - x, 0), (pos[i, 1], 1)):
-                    if h < ai and eps_w * (1.0 - h / ai) / ai > min_force:
-                        out[2 * i + axis, 2 * i + axis] += kw
+        return _hessian(pos, diam, width, eps_w, min_force, keep, out, W, G, D)
 
     @jit
     def overlaps(pos, diam, width, pairs, wall):
-        """Geometric overlaps: pairs (n, n) and wall (n, 3) [left, right, floor] as booleans."""
-        n = pos.shape[0]
-        for i in range(n):
-            ai = 0.5 * diam[i]
-            for j in range(i + 1, n):
-                s = ai + 0.5 * diam[j]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                pairs[i, j] = dx * dx + dy * dy < s * s
-            if walls:
-                wall[i, 0] = pos[i, 0] < ai
-                wall[i, 1] = width - pos[i, 0] < ai
-                wall[i, 2] = pos[i, 1] < ai
+        return _overlaps(pos, diam, width, pairs, wall, W, G, D)
 
     @jit
     def newton(pos, diam, mass, width, g, eps_w, fmax, max_iter):
-        """Newton's method on the current contact network; True and ``pos`` updated on success.
-
-        Success means every net force is below ``fmax`` while the set of overlapping pairs and
-        wall contacts never changed; otherwise ``pos`` is left as it was.
-        """
-        n = pos.shape[0]
-        x = pos.copy()
-        fc = np.empty((n, 2))
-        hess = np.empty((2 * n, 2 * n))
-        pairs0 = np.zeros((n, n), dtype=np.bool_)
-        wall0 = np.zeros((n, 3), dtype=np.bool_)
-        pairs = np.zeros((n, n), dtype=np.bool_)
-        wall = np.zeros((n, 3), dtype=np.bool_)
-        keep = np.ones(n, dtype=np.bool_)
-        overlaps(x, diam, width, pairs0, wall0)
-        for _ in range(max_iter):
-            hessian(x, diam, width, eps_w, 0.0, keep, hess)
-            conservative_forces(x, diam, mass, width, g, eps_w, fc)
-            step = np.linalg.lstsq(hess, fc.reshape(2 * n), -1.0)[0]
-            if not np.all(np.isfinite(step)) or np.max(np.abs(step)) > 0.05:
-                return False
-            for i in range(n):
-                x[i, 0] += step[2 * i]
-                x[i, 1] += step[2 * i + 1]
-            overlaps(x, diam, width, pairs, wall)
-            if np.any(pairs != pairs0) or np.any(wall != wall0):
-                return False
-            if conservative_forces(x, diam, mass, width, g, eps_w, fc) < fmax * fmax:
-                pos[:, :] = x
-                return True
-        return False
+        return _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, W, G, D)
 
     @jit
     def integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
                   energy_limit, newton_force, newton_every, newton_iter):
-        """Damped velocity Verlet from (pos, vel) until every conservative force is below fmax.
+        return _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
+                          energy_limit, newton_force, newton_every, newton_iter, W, G, D)
 
-        ``pos`` and ``vel`` are updated in place. Once the largest force is below
-        ``newton_force`` (and at most every ``newton_every`` steps) Newton's method on the
-        current contact network is tried; the trajectory up to that point is the plain one.
-        Returns (status, steps, max |F|^2): status CONVERGED, BUDGET or BLOWUP.
-        """
-        n = pos.shape[0]
-        fc = np.empty((n, 2))
-        ft = np.empty((n, 2))
-        inv_m = 1.0 / mass
-        half = 0.5 * dt
-        worst = forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft)
-        if worst < fmax * fmax:
-            return CONVERGED, 0, worst
-        last_try = -newton_every
-        for step in range(1, max_steps + 1):
-            for i in range(n):
-                vel[i, 0] += half * ft[i, 0] * inv_m[i]
-                vel[i, 1] += half * ft[i, 1] * inv_m[i]
-                pos[i, 0] += dt * vel[i, 0]
-                pos[i, 1] += dt * vel[i, 1]
-            worst = forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft)
-            for i in range(n):
-                vel[i, 0] += half * ft[i, 0] * inv_m[i]
-                vel[i, 1] += half * ft[i, 1] * inv_m[i]
-            if worst < fmax * fmax:
-                return CONVERGED, step, worst
-            if worst < newton_force * newton_force and step - last_try >= newton_every:
-                last_try = step
-                if newton(pos, diam, mass, width, g, eps_w, fmax, newton_iter):
-                    vel[:, :] = 0.0
-                    return CONVERGED, step, conservative_forces(pos, diam, mass, width, g, eps_w, fc)
-            if step % ENERGY_CHECK_EVERY == 0:
-                e = potential_energy(pos, diam, mass, width, g, eps_w)
-                for i in range(n):
-                    e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2)
-                if not e <= energy_limit:
-                    return BLOWUP, step, worst
-        return BUDGET, max_steps, worst
-
-    return SimpleNamespace(
-        forces=forces, conservative_forces=conservative_forces, potential_energy=potential_energy,
-        hessian=hessian, overlaps=overlaps, newton=newton, integrate=integrate,
-    )
+    return SimpleNamespace(forces=forces, conservative_forces=conservative_forces,
+                           potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
+                           newton=newton, integrate=integrate)
 
 
 def kernels_for(scene) -> SimpleNamespace:

@@ -10,6 +10,7 @@ from scipy import stats
 
 from mspackings.enumerate import (Deposition, Scene, StartError, TimeStepError, acceptance_rate,
                                   fmax_floor, random_start, relax, run_trials, time_step, trial_rng)
+from mspackings.enumerate import _kernels
 from mspackings.enumerate._kernels import BUDGET, kernels
 
 N7 = dict(n=7, width=4.25314)
@@ -270,11 +271,12 @@ def test_a_gamma_sweep_compiles_nothing_new():
     scene = Scene(n=3, width=2.65)
     k = kernels(True, True, True)
     relax(scene, [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
-    before = {name: len(getattr(k, name).signatures) for name in ("integrate", "newton", "forces")}
+    impl = {name: getattr(_kernels, name) for name in ("_integrate", "_newton", "_forces")}
+    before = {name: len(f.signatures) for name, f in impl.items()}
     for gamma in (1e-6, 1e-4, 1e-2):
         relax(scene.with_gamma(gamma), [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
-    after = {name: len(getattr(k, name).signatures) for name in before}
-    assert before == after and all(v == 1 for v in after.values())
+    assert {name: len(f.signatures) for name, f in impl.items()} == before
+    assert len(k.integrate.signatures) == 1
 
 
 def test_time_step_follows_the_stiffest_contact():

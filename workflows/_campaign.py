@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.metadata
 import logging
 import math
+import os
+import shutil
 import signal
 import threading
 import time
@@ -94,7 +96,9 @@ class _Run:
 
 def _prepare(path: Path, scene, seed, protocol, mirror, saturation_factor):
     """Validate against an existing store or the new settings; nothing is written here."""
-    if path.exists():
+    if path.is_dir() and not any(path.iterdir()):
+        pass  # an empty directory: a new store
+    elif path.exists():
         attrs = _read_attrs(path)
         stored_scene = Scene.from_dict(attrs["scene"])
         if scene is not None and scene.to_dict() != stored_scene.to_dict():
@@ -190,14 +194,22 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
                 violations=attrs["spread_violations"]["trials"], mirror=mirror)
             wall_before = float(attrs["wall_seconds"])
         else:
-            path.mkdir(parents=True)
-            stack.enter_context(store_lock(path))
-            writer = CatalogStore.create(path, scene.n, {
+            # build the new store beside its place and rename it in: a kill while creating
+            # leaves no half-made store at the path
+            building = path.parent / f".{path.name}.creating-{os.getpid()}"
+            shutil.rmtree(building, ignore_errors=True)
+            building.mkdir(parents=True)
+            stack.enter_context(store_lock(building))
+            writer = CatalogStore.create(building, scene.n, {
                 "scene": scene.to_dict(), "protocol": protocol.to_dict(), "seed": seed,
                 "identity": identity_settings(mirror), "versions": versions(),
                 "saturation_factor": saturation_factor,
                 "identity_disagreements": {"count": 0, "trials": []},
                 "spread_violations": {"count": 0, "trials": []}})
+            if path.is_dir():
+                path.rmdir()  # an empty directory given as the store (_prepare checked it)
+            os.rename(building, path)
+            writer = CatalogStore.reopen(path)
             catalog = Catalog(scene, mirror=mirror)
             wall_before = 0.0
         run = _Run(catalog, writer, {}, wall_before)
@@ -294,6 +306,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
             pass
 
     failure = None
+    unsaved = False
     try:
         if not done():
             submit()
@@ -302,6 +315,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                 pending.pop(future.key, None)
                 ready[batch.start] = batch
                 t = time.perf_counter()
+                merged_from = catalog.trials_done
                 while catalog.trials_done in ready and not done():
                     catalog.merge_batch(ready.pop(catalog.trials_done), stop=max_trials,
                                         should_stop=done)
@@ -310,8 +324,10 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                     progress(_snapshot(catalog, first_trial, start_time, run.wall_before))
                 if done():
                     break
-                if time.perf_counter() - last_commit >= commit_interval:
+                unsaved = unsaved or catalog.trials_done > merged_from
+                if unsaved and time.perf_counter() - last_commit >= commit_interval:
                     commit()
+                    unsaved = False
                     last_commit = time.perf_counter()
                 submit()
     except CampaignInterrupted:

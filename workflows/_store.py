@@ -164,6 +164,11 @@ class CatalogStore:
         store._cut(attrs["trials_done"], attrs["n_states"], attrs["n_commits"])
         return store
 
+    @classmethod
+    def reopen(cls, path) -> "CatalogStore":
+        """Open a store this process has just created (after it was moved into place)."""
+        return cls(Path(path), zarr.open_group(str(path), mode="r+", use_consolidated=False))
+
     def _cut(self, t: int, s: int, c: int):
         g = self.group
         for name, arr in g["states"].arrays():

@@ -1,0 +1,286 @@
+"""Saturation campaigns on Dask with a Zarr catalog (issue: campaigns)."""
+
+import hashlib
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mspackings.enumerate import Scene
+from mspackings.stability import same_spectrum
+from mspackings.workflows import FORMAT, StoreError, open_catalog, run_campaign
+from mspackings.workflows._store import store_lock
+
+SCENE = Scene(n=3, width=2.65)
+CLI_SCENE = ["--n", "3", "--width", "2.65"]
+SEED = 5
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    """Environment for subprocesses and local workers: a shared on-disk kernel cache."""
+    cache = tmp_path_factory.mktemp("numba-cache")
+    os.environ["MSPACKINGS_NUMBA_CACHE"] = "1"
+    os.environ["NUMBA_CACHE_DIR"] = str(cache)
+    out = dict(os.environ)
+    out.pop("MSPACKINGS_KILL_AT", None)
+    return out
+
+
+@pytest.fixture(scope="module")
+def client(env):
+    from distributed import Client, LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as c:
+        yield c
+
+
+def cli(*args, env, check=None, **kw):
+    exe = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())"]
+    proc = subprocess.run(exe + list(args), env=env, capture_output=True, text=True, timeout=300, **kw)
+    if check is not None:
+        assert proc.returncode == check, proc.stderr
+    return proc
+
+
+def catalog_arrays(path):
+    cat = open_catalog(path)
+    keep = {k: cat.attrs[k] for k in ("trials_done", "n_states", "last_new_trial", "saturated",
+                                       "identity_disagreements", "spread_violations", "scene",
+                                       "protocol", "seed", "format")}
+    return keep, {**{f"states/{k}": v for k, v in cat.states.items()},
+                  **{f"trials/{k}": v for k, v in cat.trials.items()}}
+
+
+def assert_same_catalog(a, b):
+    attrs_a, arrays_a = catalog_arrays(a)
+    attrs_b, arrays_b = catalog_arrays(b)
+    assert attrs_a == attrs_b
+    assert arrays_a.keys() == arrays_b.keys()
+    for k in arrays_a:
+        assert np.array_equal(arrays_a[k], arrays_b[k], equal_nan=arrays_a[k].dtype.kind == "f"), k
+
+
+def tree_digest(path):
+    h = hashlib.sha256()
+    for p in sorted(Path(path).rglob("*")):
+        h.update(str(p.relative_to(path)).encode())
+        if p.is_file():
+            h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, client):
+    path = tmp_path_factory.mktemp("ref") / "store"
+    result = run_campaign(SCENE, path, seed=SEED, client=client, batch_size=16, commit_interval=0)
+    return path, result
+
+
+def test_campaign_saturates_and_the_store_keeps_its_rules(reference):
+    path, result = reference
+    assert result.stopped == "saturated" and result.saturated
+    cat = open_catalog(path)
+    a, st, tr = cat.attrs, cat.states, cat.trials
+    assert a["format"] == FORMAT and Scene.from_dict(a["scene"]) == SCENE and a["seed"] == SEED
+    t, s = a["trials_done"], a["n_states"]
+    assert tr["state"].shape == (t,) and st["count"].shape == (s,) and s >= 3
+    assert not np.any(tr["state"] == -9)
+    # counts equal the per-trial log; first trials are where each state first appears
+    np.testing.assert_array_equal(st["count"], np.bincount(tr["state"][tr["state"] >= 0], minlength=s))
+    for k in range(s):
+        assert np.flatnonzero(tr["state"] == k)[0] == st["first_trial"][k]
+    assert np.all(np.diff(st["first_trial"]) > 0) and a["last_new_trial"] == st["first_trial"][-1]
+    # the run ended at the smallest trial count that meets the rule
+    factor = a["saturation_factor"]
+    assert t >= factor * (a["last_new_trial"] + 1) and t >= 100
+    assert (t - 1) < max(100, factor * (a["last_new_trial"] + 1))
+    # states are distinct by spectrum; scatter within a state stays far below Delta R*
+    for i in range(s):
+        for j in range(i):
+            assert not same_spectrum(st["eigenvalues"][i], st["eigenvalues"][j])
+    assert np.all(st["spread"] < 1e-6)
+    assert a["identity_disagreements"]["count"] == 0 and a["spread_violations"]["count"] == 0
+    assert all(k.startswith("nauty-") for k in st["graph_key"])
+    assert cat.commits["trials_done"][-1] == t and np.all(np.diff(cat.commits["wall_seconds"]) >= 0)
+    assert a["identity"]["graph_key_algorithm"].startswith("nauty-")
+    assert set(a["versions"]) >= {"mspackings", "numpy", "numba", "dask", "zarr", "networkx"}
+
+
+def test_batch_size_and_worker_count_do_not_change_the_catalog(reference, tmp_path, env):
+    path, _ = reference
+    from distributed import Client, LocalCluster
+    run_campaign(SCENE, tmp_path / "b5", seed=SEED, batch_size=5, workers=2)
+    assert_same_catalog(path, tmp_path / "b5")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as one:
+        run_campaign(SCENE, tmp_path / "w1", seed=SEED, batch_size=40, client=one)
+    assert_same_catalog(path, tmp_path / "w1")
+
+
+def test_an_external_scheduler_gives_the_same_catalog(reference, tmp_path, env):
+    path, _ = reference
+    dask = Path(sys.executable).parent / "dask"
+    dask = str(dask) if dask.exists() else shutil.which("dask")
+    file = tmp_path / "scheduler.json"
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                              "--no-dashboard", "--scheduler-file", str(file)], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers = None
+    try:
+        for _ in range(200):
+            if file.exists() and file.stat().st_size:
+                break
+            time.sleep(0.1)
+        workers = subprocess.Popen([dask, "worker", "--scheduler-file", str(file), "--nworkers", "2",
+                                    "--nthreads", "1", "--no-dashboard"], env=env,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        address = json.loads(file.read_text())["address"]
+        proc = cli("campaign", str(tmp_path / "ext"), *CLI_SCENE, "--seed", str(SEED),
+                   "--scheduler", address, "--json", "-q", env=env, check=0)
+        summary = json.loads(proc.stdout)
+        assert summary["stopped"] == "saturated"
+    finally:
+        for p in (workers, sched):
+            if p is not None:
+                p.terminate()
+                p.wait(timeout=30)
+    assert_same_catalog(path, tmp_path / "ext")
+
+
+@pytest.mark.parametrize("point", ["before-arrays", "after-arrays", "after-attrs"])
+def test_kill_at_a_commit_point_then_resume_gives_the_same_catalog(reference, tmp_path, env, point):
+    path, _ = reference
+    store = tmp_path / "k"
+    # batches of 4 with at most 4 per worker in flight: 130 trials need several merges
+    args = ("campaign", str(store), *CLI_SCENE, "--seed", str(SEED), "--batch-size", "4",
+            "--commit-interval", "0", "-q")
+    killed = cli(*args, env={**env, "MSPACKINGS_KILL_AT": f"{point}:2"})
+    assert killed.returncode == -9
+    before = open_catalog(store).attrs["trials_done"]
+    assert before > 0
+    cli(*args, env=env, check=0)
+    assert_same_catalog(path, store)
+
+
+def test_kill_9_at_random_moments_loses_nothing_committed(reference, tmp_path, env):
+    path, _ = reference
+    store = tmp_path / "r"
+    args = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())",
+            "campaign", str(store), *CLI_SCENE, "--seed", str(SEED), "--batch-size", "4",
+            "--commit-interval", "0", "-q"]
+    rng = random.Random(2024)
+    seen = 0
+    for attempt in range(3):
+        proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(2.0, 8.0))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if (store / "zarr.json").exists():
+            now = open_catalog(store).attrs["trials_done"]
+            assert now >= seen  # nothing committed is lost
+            seen = now
+    cli(*args[3:], env=env, check=0)
+    assert_same_catalog(path, store)
+
+
+def test_sigint_commits_and_exits_130(tmp_path, env):
+    store = tmp_path / "s"
+    args = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())",
+            "campaign", str(store), *CLI_SCENE, "--seed", "1", "--min-trials", "100000",
+            "--commit-interval", "1000", "-q"]
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for _ in range(600):
+        time.sleep(0.1)
+        if (store / "zarr.json").exists():
+            break
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted" in out
+    assert open_catalog(store).attrs["trials_done"] > 0
+
+
+def test_resume_takes_options_from_the_store_and_refuses_others(reference, tmp_path, env):
+    path, result = reference
+    store = tmp_path / "copy"
+    shutil.copytree(path, store)
+    digest = tree_digest(store)
+    for bad, word in ((["--n", "4"], "--n 4 differs"), (["--gamma", "1e-3"], "differs"),
+                      (["--seed", "9"], "seed 9 differs")):
+        proc = cli("campaign", str(store), *bad, env=env, check=2)
+        assert proc.stderr.startswith("mspackings: error:") and word in proc.stderr
+        assert proc.stderr.count("\n") == 1
+    assert tree_digest(store) == digest
+    # allowed changes: max-trials and saturation factor; resumes from the store's scene and seed
+    proc = cli("campaign", str(store), "--saturation-factor", "20", "--max-trials",
+               str(result.trials_done + 50), "--json", "-q", env=env, check=0)
+    summary = json.loads(proc.stdout)
+    assert summary["trials_done"] == result.trials_done + 50 or summary["stopped"] == "saturated"
+    prefix = open_catalog(store).trials["state"][:result.trials_done]
+    np.testing.assert_array_equal(prefix, open_catalog(path).trials["state"])
+
+
+def test_bad_input_is_one_line_exit_2_and_changes_nothing(tmp_path, env, reference):
+    path, _ = reference
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "zarr.json").write_text(json.dumps({"zarr_format": 3, "node_type": "group",
+                                                  "attributes": {"format": "something/9"}}))
+    cases = [
+        (["campaign", str(tmp_path / "a"), "--n", "-3"], "n must be an integer >= 1"),
+        (["campaign", str(tmp_path / "a"), "--width", "0.5"], "width must be"),
+        (["campaign", str(tmp_path / "a"), "--gamma", "nan"], "gamma must be"),
+        (["campaign", str(tmp_path / "a"), "--fmax", "1e-17"], "fmax must be"),
+        (["campaign", str(a_file)], "is a file"),
+        (["campaign", str(other)], "has format 'something/9'"),
+        (["campaign", str(tmp_path / "a"), "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"],
+         "not allowed with"),
+        (["campaign", str(tmp_path / "a"), "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"],
+         "no answer within 1 s"),
+        (["campaign", str(tmp_path / "a"), "--batch-size", "0"], "--batch-size must be"),
+        (["campaign", str(tmp_path / "a"), "--n", "three"], "expected an integer"),
+        (["states", str(tmp_path / "missing")], "not an mspackings catalog"),
+        (["info", str(other)], "has format"),
+    ]
+    for args, word in cases:
+        proc = cli(*args, env=env)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert proc.stderr.startswith("mspackings: error:") and word in proc.stderr, proc.stderr
+        assert proc.stderr.count("\n") == 1, proc.stderr
+    assert not (tmp_path / "a").exists()
+    # a store in use is refused, untouched
+    digest = tree_digest(path)
+    with store_lock(path):
+        proc = cli("campaign", str(path), env=env, check=2)
+        assert "in use" in proc.stderr
+        with pytest.raises(StoreError, match="in use"):
+            run_campaign(None, path)
+    assert tree_digest(path) == digest
+
+
+def test_states_and_info_commands(reference, env):
+    path, result = reference
+    proc = cli("states", str(path), "--json", env=env, check=0)
+    rows = json.loads(proc.stdout)
+    assert len(rows) == result.n_states
+    assert sum(r["count"] for r in rows) == result.ms_trials
+    assert abs(sum(r["probability"] for r in rows) - 1) < 1e-12
+    proc = cli("states", str(path), "--by-network", "--json", env=env, check=0)
+    groups = json.loads(proc.stdout)
+    assert sorted(s for g in groups for s in g["states"]) == list(range(result.n_states))
+    text = cli("states", str(path), env=env, check=0).stdout
+    assert len(text.strip().splitlines()) == result.n_states + 1
+    info = json.loads(cli("info", str(path), "--json", env=env, check=0).stdout)
+    assert info["trials_done"] == result.trials_done and info["format"] == FORMAT
