@@ -188,6 +188,47 @@ def _overlaps(pos, diam, width, pairs, wall, walls, gravity, damping):
             wall[i, 2] = pos[i, 1] < ai
 
 @jit
+def _contact_list(pos, diam, width, eps_w, min_force, walls, gravity, damping):
+    """Contacts whose normal force exceeds min_force.
+
+    Returns pairs (P, 2), their forces (P,), wall contacts (W, 2) as (disk, 0 left | 1 right |
+    2 bottom) and their forces (W,).
+    """
+    n = pos.shape[0]
+    pairs = np.empty((n * (n - 1) // 2, 2), dtype=np.int64)
+    pair_force = np.empty(n * (n - 1) // 2)
+    wall = np.empty((3 * n, 2), dtype=np.int64)
+    wall_force = np.empty(3 * n)
+    p = 0
+    w = 0
+    for i in range(n):
+        ai = 0.5 * diam[i]
+        for j in range(i + 1, n):
+            s = ai + 0.5 * diam[j]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < s * s:
+                f = (1.0 - math.sqrt(r2) / s) / s
+                if f > min_force:
+                    pairs[p, 0] = i
+                    pairs[p, 1] = j
+                    pair_force[p] = f
+                    p += 1
+        if walls:
+            x = pos[i, 0]
+            for h, k in ((x, 0), (width - x, 1), (pos[i, 1], 2)):
+                if h < ai:
+                    f = eps_w * (1.0 - h / ai) / ai
+                    if f > min_force:
+                        wall[w, 0] = i
+                        wall[w, 1] = k
+                        wall_force[w] = f
+                        w += 1
+    return pairs[:p].copy(), pair_force[:p].copy(), wall[:w].copy(), wall_force[:w].copy()
+
+
+@jit
 def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, damping):
     """Newton's method on the current contact network; True and ``pos`` updated on success.
 
@@ -298,6 +339,10 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
         return _overlaps(pos, diam, width, pairs, wall, W, G, D)
 
     @jit
+    def contact_list(pos, diam, width, eps_w, min_force):
+        return _contact_list(pos, diam, width, eps_w, min_force, W, G, D)
+
+    @jit
     def newton(pos, diam, mass, width, g, eps_w, fmax, max_iter):
         return _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, W, G, D)
 
@@ -309,6 +354,7 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
 
     return SimpleNamespace(forces=forces, conservative_forces=conservative_forces,
                            potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
+                           contact_list=contact_list,
                            newton=newton, integrate=integrate)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from dataclasses import dataclass
@@ -154,24 +155,28 @@ class Scene:
         """Number of small disks, ``(n + 1) // 2``."""
         return (self.n + 1) // 2
 
-    @property
+    @functools.cached_property
     def diameters(self) -> np.ndarray:
-        """Diameters (n,), small disks first, in units of sigma_s."""
+        """Diameters (n,), small disks first, in units of sigma_s (read-only)."""
         d = np.ones(self.n)
         d[self.n_small:] = self.ratio
+        d.setflags(write=False)
         return d
 
-    @property
+    @functools.cached_property
     def masses(self) -> np.ndarray:
-        """Masses (n,), ``(sigma_i / sigma_s)**2`` in units of m_s."""
-        return self.diameters**2
+        """Masses (n,), ``(sigma_i / sigma_s)**2`` in units of m_s (read-only)."""
+        m = self.diameters**2
+        m.setflags(write=False)
+        return m
 
-    @property
+    @functools.cached_property
     def species(self) -> np.ndarray:
-        """Species (n,) int8: 0 small, 1 large; all 0 at ``ratio == 1``."""
+        """Species (n,) int8: 0 small, 1 large; all 0 at ``ratio == 1`` (read-only)."""
         s = np.zeros(self.n, dtype=np.int8)
         if self.ratio > 1.0:
             s[self.n_small:] = 1
+        s.setflags(write=False)
         return s
 
     @property

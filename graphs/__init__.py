@@ -6,13 +6,13 @@ MODEL.md's Delta R, and the queries group states by network, find motifs and cou
 It works on in-memory arrays and never reads a store.
 """
 
-from ._canonical import canonical_key, colour_classes, key_algorithm
+from ._canonical import canonical_key, colour_classes, contacts_key, key_algorithm
 from ._distance import SAME_MICROSTATE, distance, nearest
 from ._network import contact_network, network_statistics
 from ._queries import NetworkGroup, find_motif, group_by_network, parse_motif, statistics_table
 
 __all__ = [
-    "contact_network", "network_statistics", "canonical_key", "colour_classes", "key_algorithm",
+    "contact_network", "network_statistics", "canonical_key", "contacts_key", "colour_classes", "key_algorithm",
     "distance", "nearest", "SAME_MICROSTATE",
     "NetworkGroup", "group_by_network", "parse_motif", "find_motif", "statistics_table",
 ]

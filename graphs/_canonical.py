@@ -5,7 +5,7 @@ from __future__ import annotations
 import networkx as nx
 import pynauty
 
-__all__ = ["canonical_key", "key_algorithm", "colour_classes"]
+__all__ = ["canonical_key", "contacts_key", "key_algorithm", "colour_classes"]
 
 
 def key_algorithm() -> str:
@@ -89,12 +89,60 @@ def canonical_key(graph: nx.Graph, mirror: bool = True) -> str:
     False
     """
     classes = colour_classes(graph, mirror)
-    sizes = ",".join(str(len(c)) for c in classes)
     order = [v for c in classes for v in c]
-    if not order:
-        return f"{key_algorithm()}:{sizes}:"
     index = {v: k for k, v in enumerate(order)}
-    adjacency = {index[u]: sorted(index[v] for v in graph.adj[u] if v != u) for u in order}
-    nauty_graph = pynauty.Graph(len(order), directed=False, adjacency_dict=adjacency,
-                                vertex_coloring=[set(index[v] for v in c) for c in classes if c])
-    return f"{key_algorithm()}:{sizes}:{pynauty.certificate(nauty_graph).hex()}"
+    edges = [(index[u], index[v]) for u, v in graph.edges if u != v]
+    return _key([len(c) for c in classes], edges)
+
+
+def _key(sizes: list[int], edges) -> str:
+    """Key of a graph whose vertices 0.. are numbered class by class, in the order of ``sizes``."""
+    text = ",".join(str(k) for k in sizes)
+    total = sum(sizes)
+    if not total:
+        return f"{key_algorithm()}:{text}:"
+    adjacency: dict[int, list[int]] = {v: [] for v in range(total)}
+    for u, v in edges:
+        adjacency[u].append(v)
+    coloring, start = [], 0
+    for k in sizes:
+        if k:
+            coloring.append(set(range(start, start + k)))
+        start += k
+    graph = pynauty.Graph(total, directed=False, adjacency_dict=adjacency, vertex_coloring=coloring)
+    return f"{key_algorithm()}:{text}:{pynauty.certificate(graph).hex()}"
+
+
+def contacts_key(species, rattlers, pairs, walls, mirror: bool = True) -> str:
+    """:func:`canonical_key` of a contact network given as contact lists, without NetworkX.
+
+    The fast path for campaigns; equal to ``canonical_key(contact_network(...))``.
+
+    Parameters
+    ----------
+    species : array_like of int
+        (n,) 0 small, 1 large.
+    rattlers : array_like of bool
+        (n,) disks left out.
+    pairs : array_like of int
+        (P, 2) contacts between disks.
+    walls : array_like of int
+        (W, 2) rows (disk, wall) with wall 0 left, 1 right, 2 bottom.
+    mirror : bool
+        Left and right walls share one colour.
+    """
+    species = [int(s) for s in species]
+    keep = [not bool(r) for r in rattlers]
+    touched = sorted({int(w) for i, w in walls if keep[int(i)]})
+    wall_class = {0: 2, 1: 2 if mirror else 3, 2: 4}
+    classes: list[list] = [[], [], [], [], []]
+    for i, s in enumerate(species):
+        if keep[i]:
+            classes[s].append(("disk", i))
+    for w in touched:
+        classes[wall_class[w]].append(("wall", w))
+    index = {v: k for k, v in enumerate(v for c in classes for v in c)}
+    edges = [(index[("disk", int(i))], index[("disk", int(j))]) for i, j in pairs
+             if keep[int(i)] and keep[int(j)]]
+    edges += [(index[("disk", int(i))], index[("wall", int(w))]) for i, w in walls if keep[int(i)]]
+    return _key([len(c) for c in classes], edges)

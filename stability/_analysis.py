@@ -91,22 +91,9 @@ def contacts(scene: Scene, positions, *, contact_force: float | None = None):
         Normal forces of those contacts.
     """
     pos = _positions(scene, positions)
-    fc = _contact_force(scene, contact_force)
-    d = scene.diameters
-    diff = pos[:, None, :] - pos[None, :, :]
-    r = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-    s = 0.5 * (d[:, None] + d[None, :])
-    force = np.where(r < s, (1.0 - r / s) / s, 0.0)
-    i, j = np.nonzero(np.triu(force > fc, 1))
-    pairs = np.stack([i, j], axis=1).astype(np.int64)
-    a = 0.5 * d
-    h = np.stack([pos[:, 0], scene.width - pos[:, 0], pos[:, 1]], axis=1)
-    wforce = np.where(h < a[:, None], scene.wall_energy * (1.0 - h / a[:, None]) / a[:, None], 0.0)
-    if not scene.has_walls:
-        wforce[:] = 0.0
-    k, w = np.nonzero(wforce > fc)
-    walls = np.stack([k, w], axis=1).astype(np.int64)
-    return pairs, walls, force[i, j], wforce[k, w]
+    pairs, pair_force, walls, wall_force = kernels_for(scene).contact_list(
+        pos, scene.diameters, scene.width, scene.wall_energy, _contact_force(scene, contact_force))
+    return pairs, walls, pair_force, wall_force
 
 
 def zero_tolerance(gamma: float, lambda_max: float) -> float:
@@ -154,10 +141,11 @@ def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return matrix[np.ix_(idx, idx)]
 
 
-def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, dmat):
+def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
     """Remove rattlers round by round (MODEL.md's gravity-correct rule).
 
-    Returns the rattler mask and the ascending eigenvalues of D over the rest (None if none left).
+    ``eig`` is the decomposition of D over all disks (round 0). Returns the rattler mask and the
+    ascending eigenvalues of D over the rest (None if none left).
     """
     n = scene.n
     rattler = np.zeros(n, dtype=bool)
@@ -167,11 +155,11 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, dmat):
             return rattler, None
         if rattler.any():
             dmat = dynamical_matrix(scene, pos, contact_force=contact_force, rattlers=rattler)
-        count = np.zeros(n, dtype=np.int64)
-        live = active[pairs[:, 0]] & active[pairs[:, 1]]
-        np.add.at(count, pairs[live].ravel(), 1)
-        np.add.at(count, walls[:, 0], 1)
-        lam, vec = np.linalg.eigh(_sub(dmat, active))
+            lam, vec = np.linalg.eigh(_sub(dmat, active))
+        else:
+            lam, vec = eig
+        count = np.bincount(pairs[active[pairs[:, 0]] & active[pairs[:, 1]]].ravel(), minlength=n)
+        count += np.bincount(walls[:, 0], minlength=n)
         lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
         zero = np.abs(lam) < lam0
         weight = (vec[:, zero] ** 2).sum(axis=1).reshape(-1, 2).sum(axis=1)
@@ -225,11 +213,11 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
     if not worst < tol:
         return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst)
-    dmat = dynamical_matrix(scene, pos, contact_force=contact_force)
-    lam_all = np.linalg.eigvalsh(dmat)
+    eig = np.linalg.eigh(dynamical_matrix(scene, pos, contact_force=contact_force))
+    lam_all = eig[0]
     if lam_all[0] < -zero_tolerance(scene.gamma, max(abs(lam_all[0]), abs(lam_all[-1]))):
         return Analysis(False, no_rattlers, empty, pairs, walls, NEGATIVE, worst)
-    rattler, lam = _find_rattlers(scene, pos, contact_force, pairs, walls, dmat)
+    rattler, lam = _find_rattlers(scene, pos, contact_force, pairs, walls, eig)
     if lam is None:
         return Analysis(False, rattler, empty, pairs, walls, NO_DISK, worst)
     lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))

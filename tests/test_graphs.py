@@ -268,3 +268,12 @@ def test_everything_a_worker_sends_back_pickles():
     assert canonical_key(pickle.loads(pickle.dumps(g))) == canonical_key(g)
     a = analyze(scene, batch.positions[0])
     assert pickle.loads(pickle.dumps(a)).reason == a.reason
+
+
+def test_contacts_key_equals_the_networkx_path():
+    from mspackings.graphs import contacts_key
+    for scene, seed in ((Scene(n=7, width=4.25314), 1), (Scene(n=5, width=2.65), 3)):
+        for p, a in _packings(scene, seed, 40):
+            for mirror in (True, False):
+                fast = contacts_key(scene.species, a.rattlers, a.pair_contacts, a.wall_contacts, mirror)
+                assert fast == canonical_key(contact_network(scene, p, a.rattlers), mirror=mirror)

@@ -132,7 +132,8 @@ def test_chains_of_rattlers_are_removed_round_by_round():
     pairs, walls, _, _ = contacts(scene, pos)
     counts = np.bincount(pairs.ravel(), minlength=4) + np.bincount(walls[:, 0], minlength=4)
     assert counts.tolist() == [3, 1, 1, 1]
-    rattler, lam = _find_rattlers(scene, pos, None, pairs, walls, dynamical_matrix(scene, pos))
+    rattler, lam = _find_rattlers(scene, pos, None, pairs, walls,
+                                 np.linalg.eigh(dynamical_matrix(scene, pos)))
     assert rattler.all() and lam is None  # disk 0 had three contacts: a later round took it
 
 

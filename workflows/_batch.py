@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mspackings.enumerate import Deposition, Scene, run_trials
-from mspackings.graphs import canonical_key, contact_network
+from mspackings.graphs import contacts_key
 from mspackings.stability import analyze
 
 __all__ = ["BatchResult", "run_batch"]
@@ -55,8 +55,8 @@ def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,
         if analysis.stable:
             stable[row] = True
             eigenvalues[row, :analysis.eigenvalues.size] = analysis.eigenvalues
-            network = contact_network(scene_obj, trials.positions[row], analysis.rattlers)
-            keys[row] = canonical_key(network, mirror=mirror)
+            keys[row] = contacts_key(scene_obj.species, analysis.rattlers, analysis.pair_contacts,
+                                     analysis.wall_contacts, mirror=mirror)
     t2 = time.perf_counter()
     return BatchResult(start, trials.converged, stable, trials.positions, rattlers, eigenvalues,
                        tuple(keys), trials.steps, t1 - t0, t2 - t1)

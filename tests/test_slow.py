@@ -1,0 +1,61 @@
+"""Long runs, left out of the default selection: ``pytest -m slow``."""
+
+import numpy as np
+import pytest
+
+from mspackings.enumerate import Deposition, Scene, random_start, trial_rng
+from mspackings.enumerate._relax import _integrate
+from mspackings.stability import analyze, stiffness_threshold
+
+pytestmark = pytest.mark.slow
+
+
+def _network(a):
+    r = a.rattlers
+    return (frozenset((int(i), int(j)) for i, j in a.pair_contacts if not (r[i] or r[j]))
+            | frozenset((int(i), -1 - int(w)) for i, w in a.wall_contacts if not r[i]))
+
+
+def test_newton_finish_agrees_with_plain_md_in_995_of_1000_trials():
+    scene = Scene(n=7, width=4.25314)
+    agree = 0
+    for k in range(1000):
+        start = random_start(scene, trial_rng(2009, k))
+        fast = _integrate(scene, start.copy(), Deposition())
+        slow = _integrate(scene, start.copy(), Deposition(newton=False))
+        assert fast.converged and slow.converged
+        a, b = analyze(scene, fast.positions), analyze(scene, slow.positions)
+        agree += (np.array_equal(a.rattlers, b.rattlers) and _network(a) == _network(b)
+                  and np.abs(fast.positions - slow.positions)[~a.rattlers].max() <= 1e-9)
+    assert agree >= 995
+
+
+def test_stiffness_thresholds_of_n7_packings():
+    from mspackings.enumerate import run_trials
+    scene = Scene(n=7, width=4.25314)
+    trials = run_trials(scene, 3, range(8))
+    stars = []
+    for p in trials.positions:
+        if not analyze(scene, p).stable:
+            continue
+        path = stiffness_threshold(scene, p)
+        if np.isnan(path.gamma_star):
+            assert "lost on the way down" in path.reason
+            continue
+        assert path.gammas[0] == pytest.approx(1e-7)
+        assert path.gamma_star >= scene.gamma * (1 - 1e-3)
+        stars.append(path.gamma_star)
+    assert len(stars) >= 3
+
+
+def test_default_campaign_is_the_same_on_one_and_two_workers(tmp_path):
+    from mspackings.workflows import open_catalog, run_campaign
+    from mspackings.workflows.cli import DEFAULT_SCENE
+    scene = Scene(**DEFAULT_SCENE)
+    a = run_campaign(scene, tmp_path / "two", seed=0, workers=2)
+    b = run_campaign(scene, tmp_path / "one", seed=0, workers=1, batch_size=100)
+    assert a.saturated and (a.trials_done, a.n_states) == (b.trials_done, b.n_states)
+    ca, cb = open_catalog(tmp_path / "two"), open_catalog(tmp_path / "one")
+    for k in ca.states:
+        assert np.array_equal(ca.states[k], cb.states[k], equal_nan=ca.states[k].dtype.kind == "f")
+    assert np.array_equal(ca.trials["state"], cb.trials["state"])

@@ -1,0 +1,206 @@
+"""Benchmarks: ``python -m mspackings.workflows.bench deposit|scaling [--trials T]``.
+
+``deposit``: for N = 7, width 4.25314, gamma 1.85e-3, fmax 1e-14, side by side in one process,
+trials per second of the engine and of the plain baseline (:mod:`._baseline`), their ratio, the
+fractions converged, the outcome agreement of the Newton finish with plain MD, the cost of
+classifying a trial, and tables of error against run time (time step; force threshold).
+
+``scaling``: trials per second of a campaign on 1 and on 2 local workers (N = 7), and the share
+of wall time the client spends merging and committing.
+
+Timings are medians over interleaved chunks (the machines are shared and noisy); ratios are
+what to quote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from mspackings.enumerate import Deposition, Scene, random_start, run_trials, time_step, trial_rng
+from mspackings.enumerate._relax import _integrate
+from mspackings.graphs import contacts_key
+from mspackings.stability import SpectrumIndex, analyze
+
+from ._baseline import BASELINE_DT, plain_relax
+
+SCENE = Scene(n=7, width=4.25314, gamma=1.85e-3, fmax=1e-14)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}; {os.cpu_count()} logical cores; Python {platform.python_version()}; {platform.system()}"
+
+
+def _baseline_trial(scene, start):
+    pos = start.copy()
+    return pos, plain_relax(pos, scene.diameters, scene.masses, scene.width, scene.gravity,
+                            scene.wall_energy, scene.damping, scene.fmax, BASELINE_DT, 4_000_000)
+
+
+def _network(a):
+    r = a.rattlers
+    return (frozenset((int(i), int(j)) for i, j in a.pair_contacts if not (r[i] or r[j]))
+            | frozenset((int(i), -1 - int(w)) for i, w in a.wall_contacts if not r[i]))
+
+
+def deposit(trials: int = 1000, out=sys.stdout):
+    say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
+    scene = SCENE
+    say(f"machine: {machine()}")
+    say(f"scene: N={scene.n} width={scene.width} gamma={scene.gamma} fmax={scene.fmax}; "
+        f"engine dt={time_step(scene):.4f} (1/20 of the wall-contact period), baseline dt={BASELINE_DT}")
+    starts = [random_start(scene, trial_rng(2009, k)) for k in range(trials)]
+    engine, plain = Deposition(), Deposition(newton=False)
+    _integrate(scene, starts[0].copy(), engine)
+    _integrate(scene, starts[0].copy(), plain)
+    _baseline_trial(scene, starts[0])
+
+    # 1. speed, interleaved in chunks: engine and baseline on the same starts
+    chunk = 25
+    rate_e, rate_b, conv_e, conv_b, final_e, steps_e = [], [], [], [], [], []
+    for c in range(0, trials, chunk):
+        part = starts[c:c + chunk]
+        t = time.perf_counter()
+        res = [_integrate(scene, s.copy(), engine) for s in part]
+        rate_e.append(len(part) / (time.perf_counter() - t))
+        conv_e += [r.converged for r in res]
+        final_e += [r.positions for r in res]
+        steps_e += [r.steps for r in res]
+        if c < trials // 4 + 1:  # the baseline is slow: a quarter of the trials, same starts
+            t = time.perf_counter()
+            base = [_baseline_trial(scene, s) for s in part]
+            rate_b.append(len(part) / (time.perf_counter() - t))
+            conv_b += [b[1][0] for b in base]
+    e, b = statistics.median(rate_e), statistics.median(rate_b)
+    say("\n[speed] trials per second per core (median of chunks of 25)")
+    say(f"  engine   {e:9.1f} /s   converged {np.mean(conv_e):.4f} of {len(conv_e)}   median steps {np.median(steps_e):.0f}")
+    say(f"  baseline {b:9.1f} /s   converged {np.mean(conv_b):.4f} of {len(conv_b)}")
+    say(f"  ratio engine / baseline: {e / b:.2f}x")
+
+    # 2. outcome agreement of the Newton finish with plain MD at the engine's dt
+    agree = 0
+    t = time.perf_counter()
+    plain_res = [_integrate(scene, s.copy(), plain) for s in starts]
+    plain_rate = trials / (time.perf_counter() - t)
+    for p_final, r in zip(final_e, plain_res):
+        a, q = analyze(scene, p_final), analyze(scene, r.positions)
+        ok = (np.array_equal(a.rattlers, q.rattlers) and _network(a) == _network(q)
+              and np.abs(p_final[~a.rattlers] - r.positions[~a.rattlers]).max() <= 1e-9)
+        agree += ok
+    say(f"\n[newton finish] plain MD at the engine's dt: {plain_rate:.1f} trials/s "
+        f"(the finish alone gives {e / plain_rate:.2f}x)")
+    say(f"  same contact network and non-rattler positions within 1e-9: {agree}/{trials} = {agree / trials:.4f}")
+
+    # 3. classification cost against the trial
+    t = time.perf_counter()
+    for p in final_e:
+        a = analyze(scene, p)
+        if a.stable:
+            contacts_key(scene.species, a.rattlers, a.pair_contacts, a.wall_contacts)
+    classify = (time.perf_counter() - t) / trials
+    say(f"\n[classification] analyze + canonical key: {1e3 * classify:.3f} ms per trial = "
+        f"{classify * e:.3f} of a trial")
+
+    # 4. error against run time: force threshold (same trajectory, plain MD)
+    say("\n[error vs run time: force threshold] plain MD, same trajectory; Delta R (non-rattlers)"
+        " to the packing at fmax=1e-14")
+    say(f"  {'fmax':>8} {'median dR':>11} {'max dR':>10} {'steps':>8} {'ms/trial':>9}")
+    sub = starts[: min(200, trials)]
+    ref = [_integrate(scene, s.copy(), plain).positions for s in sub]
+    mobile = [~analyze(scene, p).rattlers for p in ref]  # rattler positions carry no meaning
+    for fmax in (1e-6, 1e-8, 1e-10, 1e-12, 1e-14):
+        sc = Scene(n=7, width=scene.width, fmax=fmax)
+        t = time.perf_counter()
+        res = [_integrate(sc, s.copy(), plain) for s in sub]
+        ms = 1e3 * (time.perf_counter() - t) / len(sub)
+        d = [np.linalg.norm((r.positions - p)[m]) for r, p, m in zip(res, ref, mobile)]
+        say(f"  {fmax:8.0e} {np.median(d):11.2e} {np.max(d):10.2e} {np.median([r.steps for r in res]):8.0f} {ms:9.3f}")
+
+    # 5. error against run time: time step (trajectories differ: distributions of states)
+    small = Scene(n=4, width=2.65)
+    m = max(1000, 2 * trials)
+    say(f"\n[error vs run time: time step] N=4 width 2.65, {m} trials each; total variation "
+        f"distance of the state distribution to dt=0.025, and its sampling level")
+    index = SpectrumIndex()
+    dists = {}
+    for dt in (0.025, 0.05, 0.111, 0.157, 0.222):
+        t = time.perf_counter()
+        res = run_trials(small, 77, range(m), Deposition(time_step=dt))
+        ms = 1e3 * (time.perf_counter() - t) / m
+        counts: dict[int, int] = {}
+        for p in res.positions[res.converged]:
+            a = analyze(small, p)
+            if a.stable:
+                k = index.find(a.eigenvalues)
+                k = index.add(a.eigenvalues) if k < 0 else k
+                counts[k] = counts.get(k, 0) + 1
+        dists[dt] = (counts, ms, res.converged.mean())
+    ref_counts = dists[0.025][0]
+    rng = np.random.default_rng(0)
+    for dt, (counts, ms, conv) in dists.items():
+        tv = _tv(ref_counts, counts)
+        null = np.median([_tv(_resample(rng, ref_counts), _resample(rng, ref_counts)) for _ in range(200)])
+        say(f"  dt={dt:6.3f}  TV={tv:.3f}  (same-distribution level {null:.3f})  "
+            f"{ms:.3f} ms/trial  converged {conv:.4f}  states {len(counts)}")
+
+
+def _tv(a: dict, b: dict) -> float:
+    keys = set(a) | set(b)
+    na, nb = sum(a.values()), sum(b.values())
+    return 0.5 * sum(abs(a.get(k, 0) / na - b.get(k, 0) / nb) for k in keys)
+
+
+def _resample(rng, counts: dict) -> dict:
+    keys = list(counts)
+    p = np.array([counts[k] for k in keys], dtype=float)
+    draw = rng.multinomial(int(p.sum()), p / p.sum())
+    return dict(zip(keys, draw.tolist()))
+
+
+def scaling(trials: int = 6000, out=sys.stdout):
+    from mspackings.workflows import run_campaign
+    say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
+    say(f"machine: {machine()}")
+    rates = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            # a warm-up run so that both measure warm kernels
+            run_campaign(SCENE, os.path.join(tmp, "warm"), seed=1, workers=workers,
+                         max_trials=64 * workers, saturation_factor=1e9, min_trials=0)
+            r = run_campaign(SCENE, os.path.join(tmp, "s"), seed=1, workers=workers,
+                             max_trials=trials, saturation_factor=1e9, batch_size=32)
+        rates[workers] = r.trials_per_second
+        say(f"  workers={workers}: {r.trials_per_second:8.1f} trials/s over {r.run_seconds:.1f} s; "
+            f"client merge {r.merge_seconds / r.run_seconds:.2%} and commits "
+            f"{r.commit_seconds / r.run_seconds:.2%} of the wall time")
+    say(f"  scaling 1 -> 2 workers: {rates[2] / rates[1]:.2f}x")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
+    parser.add_argument("what", choices=["deposit", "scaling"])
+    parser.add_argument("--trials", type=int, default=None)
+    args = parser.parse_args(argv)
+    if args.what == "deposit":
+        deposit(args.trials or 1000)
+    else:
+        scaling(args.trials or 6000)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
