@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import networkx as nx
+import numpy as np
 import pynauty
 
 __all__ = ["canonical_key", "contacts_key", "key_algorithm", "colour_classes"]
@@ -131,18 +132,22 @@ def contacts_key(species, rattlers, pairs, walls, mirror: bool = True) -> str:
     mirror : bool
         Left and right walls share one colour.
     """
-    species = [int(s) for s in species]
-    keep = [not bool(r) for r in rattlers]
-    touched = sorted({int(w) for i, w in walls if keep[int(i)]})
-    wall_class = {0: 2, 1: 2 if mirror else 3, 2: 4}
-    classes: list[list] = [[], [], [], [], []]
-    for i, s in enumerate(species):
-        if keep[i]:
-            classes[s].append(("disk", i))
-    for w in touched:
-        classes[wall_class[w]].append(("wall", w))
-    index = {v: k for k, v in enumerate(v for c in classes for v in c)}
-    edges = [(index[("disk", int(i))], index[("disk", int(j))]) for i, j in pairs
-             if keep[int(i)] and keep[int(j)]]
-    edges += [(index[("disk", int(i))], index[("wall", int(w))]) for i, w in walls if keep[int(i)]]
-    return _key([len(c) for c in classes], edges)
+    species = np.asarray(species)
+    keep = ~np.asarray(rattlers, dtype=bool)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    walls = np.asarray(walls, dtype=np.int64).reshape(-1, 2)
+    small = np.flatnonzero(keep & (species == 0))
+    large = np.flatnonzero(keep & (species == 1))
+    vertex = np.full(species.size, -1, dtype=np.int64)
+    vertex[small] = np.arange(small.size)
+    vertex[large] = small.size + np.arange(large.size)
+    walls = walls[keep[walls[:, 0]]]
+    touched = set(walls[:, 1].tolist())
+    side = [w for w in ((0, 1) if mirror else (0,)) if w in touched]
+    right = [1] if not mirror and 1 in touched else []
+    bottom = [2] if 2 in touched else []
+    wall_vertex = {w: small.size + large.size + k for k, w in enumerate(side + right + bottom)}
+    pairs = pairs[keep[pairs[:, 0]] & keep[pairs[:, 1]]]
+    edges = list(zip(vertex[pairs[:, 0]].tolist(), vertex[pairs[:, 1]].tolist()))
+    edges += [(int(vertex[i]), wall_vertex[w]) for i, w in walls.tolist()]
+    return _key([small.size, large.size, len(side), len(right), len(bottom)], edges)

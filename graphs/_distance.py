@@ -26,20 +26,29 @@ def _rattlers(scene, positions, rattlers):
 
 
 def _squared(scene, a, b, ra, rb, mirror_b: bool) -> float:
-    """Smallest squared distance over swaps of equal disks (one assignment per species)."""
+    """Smallest squared distance over swaps of equal disks (one assignment per species).
+
+    Fast path: if every disk's nearest candidate of its species in ``b`` is a different disk,
+    that assignment attains the sum of row minima, a lower bound of every assignment, so it is
+    optimal; otherwise an exact assignment (Hungarian) per species.
+    """
     if mirror_b:
         b = b.copy()
         b[:, 0] = scene.width - b[:, 0]
-    total = 0.0
     species = scene.species
-    for s in np.unique(species):
-        pa = a[(species == s) & ~ra]
-        pb = b[(species == s) & ~rb]
-        if len(pa) == 0:
-            continue
-        cost = ((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2)
-        rows, cols = linear_sum_assignment(cost)
-        total += float(cost[rows, cols].sum())
+    pa, sa = a[~ra], species[~ra]
+    pb, sb = b[~rb], species[~rb]
+    cost = ((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2)
+    cost[sa[:, None] != sb[None, :]] = np.inf
+    best = cost.argmin(axis=1)
+    if np.unique(best).size == best.size:
+        return float(cost[np.arange(best.size), best].sum())
+    total = 0.0
+    for s in np.unique(sa):
+        rows, cols = np.flatnonzero(sa == s), np.flatnonzero(sb == s)
+        sub = cost[np.ix_(rows, cols)]
+        r, c = linear_sum_assignment(sub)
+        total += float(sub[r, c].sum())
     return total
 
 
