@@ -1,4 +1,4 @@
-"""The ``mspackings`` command line: campaign, states, info, bench.
+"""The ``mspackings`` command line: campaign, states, info, report, scaling, compare, bench.
 
 Errors are one line, ``mspackings: error: ...``, never a traceback. Exit codes: 0 done; 1 a
 runtime failure after committing what was done; 2 bad input, a store of another format or in
@@ -91,6 +91,22 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="scene, protocol, seed, versions, progress of STORE")
     i.add_argument("store")
     i.add_argument("--json", action="store_true")
+
+    r = sub.add_parser("report", help="figures, report.json and report.md of STORE")
+    r.add_argument("store")
+    r.add_argument("--out", required=True)
+    r.add_argument("--stiffness", action="store_true",
+                   help="also follow the most frequent states to gamma* (stored back)")
+    r.add_argument("--stiffness-states", type=_positive_int, default=10)
+
+    sc = sub.add_parser("scaling", help="N_s^tot against N over several stores")
+    sc.add_argument("stores", nargs="+")
+    sc.add_argument("--out")
+
+    cp = sub.add_parser("compare", help="the states of STORE_A against those of STORE_B")
+    cp.add_argument("store_a")
+    cp.add_argument("store_b")
+    cp.add_argument("--out")
 
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
     b.add_argument("what", choices=["deposit", "scaling"])
@@ -283,6 +299,45 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from mspackings.workflows import report as rep
+    _open(args.store)
+    if args.stiffness_states < 1:
+        raise UsageError("--stiffness-states must be an integer >= 1")
+    summary = rep.report(args.store, args.out, stiffness=args.stiffness,
+                         stiffness_states=args.stiffness_states)
+    print(f"wrote {len(summary['figures'])} figures, report.json and report.md to {args.out}")
+    return 0
+
+
+def cmd_scaling(args) -> int:
+    from mspackings.workflows import report as rep
+    for store in args.stores:
+        _open(store)
+    result = rep.scaling(args.stores, args.out)
+    for r in result["campaigns"]:
+        print(f"N={r['n']:3d}  states {r['states']:7d}  trials {r['trials']:10d}  "
+              f"{'saturated' if r['saturated'] else 'NOT saturated'}  {r['store']}")
+    print(f"N_s^tot ~ exp(a N): a = {result['a']:.3f} +- {result['a_stderr']:.3f} (all); "
+          f"a = {result['a_saturated_only']:.3f} (saturated only)")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from mspackings.workflows import StoreError
+    from mspackings.workflows import report as rep
+    _open(args.store_a)
+    _open(args.store_b)
+    try:
+        result = rep.compare(args.store_a, args.store_b, args.out)
+    except StoreError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"k* = {result['k_star']} of {result['states_a']} states of A matched in B "
+          f"({result['states_b']} states); rms = {result['rms']:.4g}; unmatched not MS in B: "
+          f"{result['unmatched_not_ms_in_b']} of {len(result['unmatched'])}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from mspackings.workflows import bench
     return bench.main([args.what] + ([] if args.trials is None else ["--trials", str(args.trials)]))
@@ -294,6 +349,7 @@ def main(argv=None) -> int:
     try:
         args = parser.parse_args(argv)
         handler = {"campaign": cmd_campaign, "states": cmd_states, "info": cmd_info,
+                   "report": cmd_report, "scaling": cmd_scaling, "compare": cmd_compare,
                    "bench": cmd_bench}[args.command]
         return handler(args)
     except UsageError as exc:
