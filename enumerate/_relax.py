@@ -70,6 +70,7 @@ class Deposition:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Deposition":
+        """Inverse of :meth:`to_dict`; settings not given take their defaults."""
         data = dict(data)
         if data.pop("name", cls.name) != cls.name:
             raise ValueError(f"protocol: not a {cls.name} protocol: {data!r}")

@@ -90,11 +90,10 @@ def _check_int(name, value, low):
 class _Run:
     catalog: Catalog
     store: CatalogStore
-    attrs: dict
     wall_before: float
 
 
-def _prepare(path: Path, scene, seed, protocol, mirror, saturation_factor):
+def _prepare(path: Path, scene, seed, protocol, mirror):
     """Validate against an existing store or the new settings; nothing is written here."""
     if path.is_dir() and not any(path.iterdir()):
         pass  # an empty directory: a new store
@@ -174,8 +173,7 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
     if not (isinstance(commit_interval, (int, float)) and commit_interval >= 0):
         raise ValueError(f"commit_interval must be a number >= 0, got {commit_interval!r}")
     path = _check_path(store)
-    scene, seed, protocol, mirror, exists = _prepare(path, scene, seed, protocol, mirror,
-                                                     saturation_factor)
+    scene, seed, protocol, mirror, exists = _prepare(path, scene, seed, protocol, mirror)
     with ExitStack() as stack:
         if exists:
             stack.enter_context(store_lock(path))
@@ -212,7 +210,7 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
             writer = CatalogStore.reopen(path)
             catalog = Catalog(scene, mirror=mirror)
             wall_before = 0.0
-        run = _Run(catalog, writer, {}, wall_before)
+        run = _Run(catalog, writer, wall_before)
         return _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials,
                      max_trials, saturation_factor, commit_interval, progress, handle_signals)
 

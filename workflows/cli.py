@@ -36,7 +36,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _positive_int(text):
+def _int(text):
     try:
         value = int(text)
     except ValueError:
@@ -58,23 +58,23 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("campaign", help="run or resume a saturation campaign into STORE")
     c.add_argument("store")
     scene = c.add_argument_group("scene (for a new store; must match a resumed one)")
-    scene.add_argument("--n", type=_positive_int)
+    scene.add_argument("--n", type=_int)
     scene.add_argument("--width", type=_float)
     scene.add_argument("--height", type=_float)
     scene.add_argument("--ratio", type=_float)
     scene.add_argument("--gamma", type=_float)
     scene.add_argument("--fmax", type=_float)
     c.add_argument("--protocol", choices=["deposition"], default=None)
-    c.add_argument("--max-steps", type=_positive_int, default=None, help="step budget of a trial")
-    c.add_argument("--seed", type=_positive_int)
+    c.add_argument("--max-steps", type=_int, default=None, help="step budget of a trial")
+    c.add_argument("--seed", type=_int)
     c.add_argument("--no-mirror", action="store_true", default=None,
                    help="keep a packing and its mirror image apart (identity option)")
-    c.add_argument("--batch-size", type=_positive_int, default=32)
-    c.add_argument("--min-trials", type=_positive_int, default=100)
-    c.add_argument("--max-trials", type=_positive_int, default=10_000_000)
+    c.add_argument("--batch-size", type=_int, default=32)
+    c.add_argument("--min-trials", type=_int, default=100)
+    c.add_argument("--max-trials", type=_int, default=10_000_000)
     c.add_argument("--saturation-factor", type=_float, default=None)
     where = c.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, default=None)
+    where.add_argument("--workers", type=_int, default=None)
     where.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
     c.add_argument("--connect-timeout", type=_float, default=10.0)
     c.add_argument("--commit-interval", type=_float, default=5.0)
@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True)
     r.add_argument("--stiffness", action="store_true",
                    help="also follow the most frequent states to gamma* (stored back)")
-    r.add_argument("--stiffness-states", type=_positive_int, default=10)
+    r.add_argument("--stiffness-states", type=_int, default=10)
 
     sc = sub.add_parser("scaling", help="N_s^tot against N over several stores")
     sc.add_argument("stores", nargs="+")
@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
     b.add_argument("what", choices=["deposit", "scaling"])
-    b.add_argument("--trials", type=_positive_int, default=None)
+    b.add_argument("--trials", type=_int, default=None)
     return parser
 
 
