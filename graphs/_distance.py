@@ -25,31 +25,49 @@ def _rattlers(scene, positions, rattlers):
     return r
 
 
-def _squared(scene, a, b, ra, rb, mirror_b: bool) -> float:
-    """Smallest squared distance over swaps of equal disks (one assignment per species).
-
-    Fast path: if every disk's nearest candidate of its species in ``b`` is a different disk,
-    that assignment attains the sum of row minima, a lower bound of every assignment, so it is
-    optimal; otherwise an exact assignment (Hungarian) per species.
-    """
+def _cost(scene, a, b, ra, rb, mirror_b: bool):
+    """Squared distances between non-rattlers of ``a`` and ``b`` (inf across species)."""
     if mirror_b:
         b = b.copy()
         b[:, 0] = scene.width - b[:, 0]
     species = scene.species
-    pa, sa = a[~ra], species[~ra]
-    pb, sb = b[~rb], species[~rb]
-    cost = ((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2)
+    sa, sb = species[~ra], species[~rb]
+    cost = ((a[~ra][:, None, :] - b[~rb][None, :, :]) ** 2).sum(axis=2)
     cost[sa[:, None] != sb[None, :]] = np.inf
-    best = cost.argmin(axis=1)
-    if np.unique(best).size == best.size:
-        return float(cost[np.arange(best.size), best].sum())
+    return cost, sa, sb
+
+
+def _assignment(cost, sa, sb) -> float:
+    """Exact smallest assignment cost, one Hungarian problem per species."""
     total = 0.0
     for s in np.unique(sa):
-        rows, cols = np.flatnonzero(sa == s), np.flatnonzero(sb == s)
-        sub = cost[np.ix_(rows, cols)]
+        sub = cost[np.ix_(np.flatnonzero(sa == s), np.flatnonzero(sb == s))]
         r, c = linear_sum_assignment(sub)
         total += float(sub[r, c].sum())
     return total
+
+
+def _squared_min(scene, a, b, ra, rb, mirror: bool) -> float:
+    """Smallest squared distance over swaps of equal disks and, with ``mirror``, the mirror image.
+
+    The sum of row minima of a cost matrix bounds every assignment from below; when the row
+    minima fall on distinct disks that assignment attains the bound and is exact (the usual case
+    for two packings of one microstate). An exact assignment is solved only for an image whose
+    bound could still beat the best exact value found.
+    """
+    images = [_cost(scene, a, b, ra, rb, m) for m in ((False, True) if mirror else (False,))]
+    best, pending = math.inf, []
+    for cost, sa, sb in images:
+        arg = cost.argmin(axis=1)
+        low = float(cost[np.arange(arg.size), arg].sum())
+        if np.unique(arg).size == arg.size:
+            best = min(best, low)
+        else:
+            pending.append((low, cost, sa, sb))
+    for low, cost, sa, sb in sorted(pending, key=lambda x: x[0]):
+        if low < best:
+            best = min(best, _assignment(cost, sa, sb))
+    return best
 
 
 def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bool = True) -> float:
@@ -90,10 +108,7 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
     species = scene.species
     if np.any(np.bincount(species[ra], minlength=2) != np.bincount(species[rb], minlength=2)):
         return math.inf
-    best = _squared(scene, a, b, ra, rb, False)
-    if mirror:
-        best = min(best, _squared(scene, a, b, ra, rb, True))
-    return math.sqrt(best)
+    return math.sqrt(_squared_min(scene, a, b, ra, rb, mirror))
 
 
 def nearest(scene: Scene, packing, packings, k: int = 2, *, rattlers=None, rattlers_of=None,
