@@ -132,22 +132,20 @@ def contacts_key(species, rattlers, pairs, walls, mirror: bool = True) -> str:
     mirror : bool
         Left and right walls share one colour.
     """
-    species = np.asarray(species)
-    keep = ~np.asarray(rattlers, dtype=bool)
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    walls = np.asarray(walls, dtype=np.int64).reshape(-1, 2)
-    small = np.flatnonzero(keep & (species == 0))
-    large = np.flatnonzero(keep & (species == 1))
-    vertex = np.full(species.size, -1, dtype=np.int64)
-    vertex[small] = np.arange(small.size)
-    vertex[large] = small.size + np.arange(large.size)
-    walls = walls[keep[walls[:, 0]]]
-    touched = set(walls[:, 1].tolist())
+    # plain lists: for a dozen disks they beat NumPy's per-call overhead
+    species = [int(x) for x in species]
+    keep = [not bool(r) for r in rattlers]
+    small = [i for i, x in enumerate(species) if keep[i] and x == 0]
+    large = [i for i, x in enumerate(species) if keep[i] and x == 1]
+    vertex = {i: k for k, i in enumerate(small + large)}
+    walls = [(i, w) for i, w in np.asarray(walls, dtype=np.int64).reshape(-1, 2).tolist() if keep[i]]
+    touched = {w for _, w in walls}
     side = [w for w in ((0, 1) if mirror else (0,)) if w in touched]
     right = [1] if not mirror and 1 in touched else []
     bottom = [2] if 2 in touched else []
-    wall_vertex = {w: small.size + large.size + k for k, w in enumerate(side + right + bottom)}
-    pairs = pairs[keep[pairs[:, 0]] & keep[pairs[:, 1]]]
-    edges = list(zip(vertex[pairs[:, 0]].tolist(), vertex[pairs[:, 1]].tolist()))
-    edges += [(int(vertex[i]), wall_vertex[w]) for i, w in walls.tolist()]
-    return _key([small.size, large.size, len(side), len(right), len(bottom)], edges)
+    base = len(vertex)
+    wall_vertex = {w: base + k for k, w in enumerate(side + right + bottom)}
+    edges = [(vertex[i], vertex[j]) for i, j in np.asarray(pairs, dtype=np.int64).reshape(-1, 2).tolist()
+             if keep[i] and keep[j]]
+    edges += [(vertex[i], wall_vertex[w]) for i, w in walls]
+    return _key([len(small), len(large), len(side), len(right), len(bottom)], edges)

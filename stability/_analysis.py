@@ -21,6 +21,7 @@ ZERO_TOLERANCE_EPS = 1e3
 FORCE_SLACK = 1.0
 
 WALLS = ("left", "right", "bottom")
+_EPS = float(np.finfo(float).eps)
 
 NOT_BALANCED = "not force-balanced"
 NEGATIVE = "negative eigenvalue"
@@ -75,7 +76,7 @@ def dynamical_matrix(scene: Scene, positions, *, contact_force: float | None = N
     """
     h = hessian(scene, positions, contact_force=contact_force, rattlers=rattlers)
     w = np.repeat(scene.masses ** -0.5, 2)
-    return h * w[:, None] * w[None, :]
+    return h * np.outer(w, w)
 
 
 def contacts(scene: Scene, positions, *, contact_force: float | None = None):
@@ -98,7 +99,7 @@ def contacts(scene: Scene, positions, *, contact_force: float | None = None):
 
 def zero_tolerance(gamma: float, lambda_max: float) -> float:
     """MODEL.md's lambda_0 = max(1e-3 gamma, 1e3 eps_mach lambda_max)."""
-    return max(ZERO_TOLERANCE_GAMMA * gamma, ZERO_TOLERANCE_EPS * np.finfo(float).eps * lambda_max)
+    return max(ZERO_TOLERANCE_GAMMA * gamma, ZERO_TOLERANCE_EPS * _EPS * lambda_max)
 
 
 @dataclass(frozen=True)
