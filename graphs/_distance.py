@@ -10,6 +10,8 @@ from scipy.optimize import linear_sum_assignment
 from mspackings.enumerate import Scene
 from mspackings.stability import analyze
 
+from ._fast import row_minimum
+
 __all__ = ["distance", "nearest", "SAME_MICROSTATE"]
 
 #: Delta R* of MODEL.md: two packings closer than this are one microstate.
@@ -55,18 +57,17 @@ def _squared_min(scene, a, b, ra, rb, mirror: bool) -> float:
     for two packings of one microstate). An exact assignment is solved only for an image whose
     bound could still beat the best exact value found.
     """
-    images = [_cost(scene, a, b, ra, rb, m) for m in ((False, True) if mirror else (False,))]
+    species = scene.species
     best, pending = math.inf, []
-    for cost, sa, sb in images:
-        arg = cost.argmin(axis=1)
-        low = float(cost[np.arange(arg.size), arg].sum())
-        if np.unique(arg).size == arg.size:
+    for m in ((False, True) if mirror else (False,)):
+        low, distinct = row_minimum(a, b, ra, rb, species, scene.width, m)
+        if distinct:
             best = min(best, low)
         else:
-            pending.append((low, cost, sa, sb))
-    for low, cost, sa, sb in sorted(pending, key=lambda x: x[0]):
+            pending.append((low, m))
+    for low, m in sorted(pending):
         if low < best:
-            best = min(best, _assignment(cost, sa, sb))
+            best = min(best, _assignment(*_cost(scene, a, b, ra, rb, m)))
     return best
 
 
@@ -98,8 +99,8 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
     >>> round(distance(scene, a, b, rattlers_a=none, rattlers_b=none, mirror=False), 12)
     0.1
     """
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
     for name, p in (("a", a), ("b", b)):
         if p.shape != (scene.n, 2):
             raise ValueError(f"{name} must have shape ({scene.n}, 2), got {p.shape}")
