@@ -284,3 +284,32 @@ def test_states_and_info_commands(reference, env):
     assert len(text.strip().splitlines()) == result.n_states + 1
     info = json.loads(cli("info", str(path), "--json", env=env, check=0).stdout)
     assert info["trials_done"] == result.trials_done and info["format"] == FORMAT
+
+
+def test_a_commit_writes_the_root_attributes_once_and_last(tmp_path, monkeypatch):
+    """The attribute write is the commit point: one write of the root zarr.json, after the arrays."""
+    import zarr.storage._local as local
+    from mspackings.workflows._batch import run_batch
+    from mspackings.workflows._campaign import identity_settings, versions
+    from mspackings.workflows._catalog import Catalog
+    from mspackings.workflows._store import CatalogStore
+
+    store = CatalogStore.create(tmp_path / "s", SCENE.n, {
+        "scene": SCENE.to_dict(), "protocol": {"name": "deposition"}, "seed": 0,
+        "identity": identity_settings(True), "versions": versions(), "saturation_factor": 10.0,
+        "identity_disagreements": {"count": 0, "trials": []},
+        "spread_violations": {"count": 0, "trials": []}})
+    cat = Catalog(SCENE)
+    cat.merge_batch(run_batch(SCENE.to_dict(), {"name": "deposition"}, 0, 0, 20))
+    written = []
+    original = local._put
+
+    def spy(path, value, *a, **k):
+        written.append(Path(path).relative_to(tmp_path / "s").as_posix())
+        return original(path, value, *a, **k)
+
+    monkeypatch.setattr(local, "_put", spy)
+    store.commit(cat, {"last_new_trial": cat.last_new_trial}, 1.0)
+    assert written.count("zarr.json") == 1 and written[-1] == "zarr.json"
+    assert any(w.startswith("trials/state/") for w in written)
+    assert open_catalog(tmp_path / "s").attrs["trials_done"] == 20

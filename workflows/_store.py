@@ -147,9 +147,9 @@ class CatalogStore:
         for name, dtype in (("trials_done", "int64"), ("n_states", "int64"), ("wall_seconds", "float64")):
             commits.create_array(name, shape=(0,), chunks=(COMMIT_CHUNK,), dtype=dtype,
                                  fill_value=np.nan if dtype == "float64" else -1)
-        group.attrs.update({**attrs, "format": FORMAT, "trials_done": 0, "n_states": 0,
-                            "n_commits": 0, "last_new_trial": -1, "saturated": False,
-                            "wall_seconds": 0.0})
+        group.update_attributes({**attrs, "format": FORMAT, "trials_done": 0, "n_states": 0,
+                                 "n_commits": 0, "last_new_trial": -1, "saturated": False,
+                                 "wall_seconds": 0.0})
         return cls(p, group)
 
     @classmethod
@@ -225,7 +225,8 @@ class CatalogStore:
             arr.resize((number,))
             arr[number - 1] = value
         _maybe_kill("after-arrays", number)
-        g.attrs.update({**attrs, "trials_done": t1, "n_states": s1, "n_commits": number,
-                        "wall_seconds": wall_seconds})
+        # one write of zarr.json: ``attrs.update`` would write it once per key
+        g.update_attributes({**attrs, "trials_done": t1, "n_states": s1, "n_commits": number,
+                             "wall_seconds": wall_seconds})
         self.commits = number
         _maybe_kill("after-attrs", number)
