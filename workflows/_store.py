@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import fcntl
 import os
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import zarr
+from zarr.core.sync import sync
 
 from ._catalog import UNWRITTEN, counts_and_spreads
 
@@ -125,6 +127,7 @@ class CatalogStore:
         self.path = path
         self.group = group
         self.commits = int(group.attrs.get("n_commits", 0))
+        self._arrays = None
 
     # --- creation and opening ------------------------------------------------------------
     @classmethod
@@ -185,48 +188,60 @@ class CatalogStore:
         return open_catalog(self.path)
 
     # --- commits -------------------------------------------------------------------------
+    def _handles(self) -> dict:
+        """The store's arrays by path, opened once (a resize updates a handle in place)."""
+        if self._arrays is None:
+            self._arrays = {f"{sub}/{name}": arr for sub in ("states", "trials", "commits")
+                            for name, arr in self.group[sub].arrays()}
+        return self._arrays
+
     def commit(self, catalog, attrs: dict, wall_seconds: float):
         """Append new rows, update counts and spreads, log the commit, then write the attributes.
 
-        The attribute write is the commit point: readers and resumes use rows below
-        ``trials_done`` and ``n_states`` only.
+        The array writes run concurrently (each grows its array and writes all its new rows);
+        only when all are done are the attributes written, in one write of the root zarr.json:
+        that is the commit point. Readers and resumes use rows below ``trials_done`` and
+        ``n_states`` only.
         """
-        g = self.group
+        h = self._handles()
         number = self.commits + 1
         _maybe_kill("before-arrays", number)
-        t0 = g["trials/state"].shape[0]
-        s0 = g["states/count"].shape[0]
+        t0 = h["trials/state"].shape[0]
+        s0 = h["states/count"].shape[0]
         t1, s1 = catalog.trials_done, catalog.n_states
+        writes = []  # (array, new length or None, slice, values)
         if t1 > t0:
-            for name, values in (("state", np.asarray(catalog.trial_state[t0:t1], dtype=np.int32)),
-                                 ("distance", np.asarray(catalog.trial_distance[t0:t1]))):
-                arr = g[f"trials/{name}"]
-                arr.resize((t1,))
-                arr[t0:t1] = values
+            writes.append(("trials/state", t1, slice(t0, t1),
+                           np.asarray(catalog.trial_state[t0:t1], dtype=np.int32)))
+            writes.append(("trials/distance", t1, slice(t0, t1),
+                           np.asarray(catalog.trial_distance[t0:t1], dtype=np.float64)))
         if s1 > s0:
-            new = {
-                "positions": np.array(catalog.positions[s0:s1]),
-                "rattlers": np.array(catalog.rattlers[s0:s1]),
-                "eigenvalues": np.array(catalog.eigenvalues[s0:s1]),
-                "first_trial": np.asarray(catalog.first_trial[s0:s1], dtype=np.int64),
-                "graph_key": np.array(catalog.graph_key[s0:s1], dtype=object),
-            }
-            for name, values in new.items():
-                arr = g[f"states/{name}"]
-                arr.resize((s1,) + arr.shape[1:])
-                arr[s0:s1] = values
-            for name in ("count", "spread"):
-                g[f"states/{name}"].resize((s1,))
+            for name, values in (
+                    ("positions", np.array(catalog.positions[s0:s1])),
+                    ("rattlers", np.array(catalog.rattlers[s0:s1])),
+                    ("eigenvalues", np.array(catalog.eigenvalues[s0:s1])),
+                    ("first_trial", np.asarray(catalog.first_trial[s0:s1], dtype=np.int64)),
+                    ("graph_key", np.array(catalog.graph_key[s0:s1], dtype=object))):
+                writes.append((f"states/{name}", s1, slice(s0, s1), values))
         if s1:
-            g["states/count"][:s1] = np.asarray(catalog.count, dtype=np.int64)
-            g["states/spread"][:s1] = np.asarray(catalog.spread, dtype=np.float64)
+            writes.append(("states/count", s1, slice(0, s1), np.asarray(catalog.count, dtype=np.int64)))
+            writes.append(("states/spread", s1, slice(0, s1), np.asarray(catalog.spread, dtype=np.float64)))
         for name, value in (("trials_done", t1), ("n_states", s1), ("wall_seconds", wall_seconds)):
-            arr = g[f"commits/{name}"]
-            arr.resize((number,))
-            arr[number - 1] = value
+            writes.append((f"commits/{name}", number, slice(number - 1, number), np.asarray([value])))
+
+        async def grow_and_write(arr, length, where, values):
+            if arr.shape[0] != length:
+                await arr.resize((length,) + arr.shape[1:])
+            await arr.setitem(where, values)
+
+        async def all_writes():
+            await asyncio.gather(*(grow_and_write(h[key].async_array, length, where, values)
+                                   for key, length, where, values in writes))
+
+        sync(all_writes())
         _maybe_kill("after-arrays", number)
         # one write of zarr.json: ``attrs.update`` would write it once per key
-        g.update_attributes({**attrs, "trials_done": t1, "n_states": s1, "n_commits": number,
-                             "wall_seconds": wall_seconds})
+        self.group.update_attributes({**attrs, "trials_done": t1, "n_states": s1,
+                                      "n_commits": number, "wall_seconds": wall_seconds})
         self.commits = number
         _maybe_kill("after-attrs", number)
