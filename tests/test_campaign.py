@@ -250,6 +250,8 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(tmp_path, env, referen
         (["campaign", str(tmp_path / "a"), "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"],
          "no answer within 1 s"),
         (["campaign", str(tmp_path / "a"), "--batch-size", "0"], "--batch-size must be"),
+        (["campaign", str(tmp_path / "a"), "--n", "7", "--width", "4.25314", "--height", "2.6"],
+         "height: the random start"),
         (["campaign", str(tmp_path / "a"), "--n", "three"], "expected an integer"),
         (["states", str(tmp_path / "missing")], "not an mspackings catalog"),
         (["info", str(other)], "has format"),

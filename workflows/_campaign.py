@@ -14,7 +14,7 @@ from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from mspackings.enumerate import Deposition, Scene
+from mspackings.enumerate import Deposition, Scene, acceptance_rate
 from mspackings.graphs import SAME_MICROSTATE, key_algorithm
 from mspackings.stability import SPECTRUM_TOLERANCE
 
@@ -114,6 +114,7 @@ def _prepare(path: Path, scene, seed, protocol, mirror):
         return stored_scene, attrs["seed"], stored_protocol, attrs["identity"]["mirror"], True
     if scene is None:
         raise ValueError("scene is required for a new store")
+    acceptance_rate(scene)  # a scene whose start cannot be drawn is refused before any write
     seed = 0 if seed is None else seed
     _check_int("seed", seed, 0)
     return scene, seed, protocol or Deposition(), True if mirror is None else bool(mirror), False

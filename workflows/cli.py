@@ -179,7 +179,6 @@ def _connect(args):
 
 def cmd_campaign(args) -> int:
     from mspackings.workflows import StoreError, run_campaign
-    from mspackings.enumerate import TimeStepError
 
     if args.connect_timeout <= 0:
         raise UsageError(f"--connect-timeout must be > 0, got {args.connect_timeout:g}")
@@ -205,9 +204,7 @@ def cmd_campaign(args) -> int:
             saturation_factor=factor, workers=args.workers or 2,
             commit_interval=args.commit_interval, mirror=None if args.no_mirror is None else False,
             progress=_progress_printer(args.quiet, args.verbose))
-    except (StoreError, ValueError) as exc:
-        if isinstance(exc, TimeStepError):
-            raise
+    except (StoreError, ValueError) as exc:  # bad input found by the library (exit 2)
         raise UsageError(str(exc)) from None
     finally:
         if client is not None:
