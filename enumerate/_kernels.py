@@ -1,11 +1,10 @@
 """Compiled kernels of the disk model: forces, energy, Hessian, Newton polish, damped dynamics.
 
 Pure functions over arrays. The scene's *structure* (walls, gravity, damping present or not) is
-passed as three booleans that :func:`kernels` freezes into compile-time literals: each
-structure gets its own machine code, and a kernel without walls
-carries no wall terms, while every numeric parameter (gamma, width, ...) is a run-time argument,
-so a sweep over gamma compiles nothing new. No fastmath and no parallel reductions: a trial is
-bit-identical wherever it runs. :func:`kernels` binds one structure.
+passed as three booleans that :func:`kernels` freezes into compile-time literals: each structure
+gets its own machine code, and a kernel without walls carries no wall terms, while every numeric
+parameter (gamma, width, ...) is a run-time argument, so a sweep over gamma compiles nothing new.
+No fastmath and no parallel reductions: a trial is bit-identical wherever it runs.
 
 Model (MODEL.md): pair V = (1/2)(1 - r/s)^2 for r < s = (d_i + d_j)/2; wall V = (eps_w/2)(1 - h/a)^2
 for h < a = d_i/2; gravity -m_i g y; contact damping -b (v_ij . n) n and -b (v_i . n) n.
@@ -82,11 +81,13 @@ def _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, da
         ft[i, 1] += fc[i, 1]
     return worst
 
+
 @jit
 def _conservative_forces(pos, diam, mass, width, g, eps_w, fc, walls, gravity, damping):
     """Forces of springs, walls and gravity into ``fc``; returns max |fc|^2."""
     ft = np.empty_like(fc)
     return _forces(pos, pos, diam, mass, width, g, eps_w, 0.0, fc, ft, walls, gravity, damping)
+
 
 @jit
 def _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping):
@@ -113,6 +114,7 @@ def _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping)
                     u = 1.0 - h / ai
                     e += 0.5 * eps_w * u * u
     return e
+
 
 @jit
 def _hessian(pos, diam, width, eps_w, min_force, keep, out, walls, gravity, damping):
@@ -171,6 +173,7 @@ def _hessian(pos, diam, width, eps_w, min_force, keep, out, walls, gravity, damp
                 if h < ai and eps_w * (1.0 - h / ai) / ai > min_force:
                     out[2 * i + axis, 2 * i + axis] += kw
 
+
 @jit
 def _overlaps(pos, diam, width, pairs, wall, walls, gravity, damping):
     """Geometric overlaps: pairs (n, n) and wall (n, 3) [left, right, floor] as booleans."""
@@ -186,6 +189,7 @@ def _overlaps(pos, diam, width, pairs, wall, walls, gravity, damping):
             wall[i, 0] = pos[i, 0] < ai
             wall[i, 1] = width - pos[i, 0] < ai
             wall[i, 2] = pos[i, 1] < ai
+
 
 @jit
 def _contact_list(pos, diam, width, eps_w, min_force, walls, gravity, damping):
@@ -257,14 +261,16 @@ def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, da
         _overlaps(x, diam, width, pairs, wall, walls, gravity, damping)
         if np.any(pairs != pairs0) or np.any(wall != wall0):
             return False
-        if _conservative_forces(x, diam, mass, width, g, eps_w, fc, walls, gravity, damping) < fmax * fmax:
+        worst = _conservative_forces(x, diam, mass, width, g, eps_w, fc, walls, gravity, damping)
+        if worst < fmax * fmax:
             pos[:, :] = x
             return True
     return False
 
+
 @jit
 def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
-              energy_limit, newton_force, newton_every, newton_iter, walls, gravity, damping):
+               energy_limit, newton_force, newton_every, newton_iter, walls, gravity, damping):
     """Damped velocity Verlet from (pos, vel) until every conservative force is below fmax.
 
     ``pos`` and ``vel`` are updated in place. Once the largest force is below
@@ -277,7 +283,8 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
     ft = np.empty((n, 2))
     inv_m = 1.0 / mass
     half = 0.5 * dt
-    worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, damping)
+    worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft,
+                    walls, gravity, damping)
     if worst < fmax * fmax:
         return CONVERGED, 0, worst
     last_try = -newton_every
@@ -295,9 +302,12 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
             return CONVERGED, step, worst
         if worst < newton_force * newton_force and step - last_try >= newton_every:
             last_try = step
-            if _newton(pos, diam, mass, width, g, eps_w, fmax, newton_iter, walls, gravity, damping):
+            if _newton(pos, diam, mass, width, g, eps_w, fmax, newton_iter,
+                       walls, gravity, damping):
                 vel[:, :] = 0.0
-                return CONVERGED, step, _conservative_forces(pos, diam, mass, width, g, eps_w, fc, walls, gravity, damping)
+                worst = _conservative_forces(pos, diam, mass, width, g, eps_w, fc,
+                                             walls, gravity, damping)
+                return CONVERGED, step, worst
         if step % ENERGY_CHECK_EVERY == 0:
             e = _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping)
             for i in range(n):

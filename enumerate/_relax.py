@@ -62,7 +62,8 @@ class Deposition:
             raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
         if self.time_step is not None and not (
                 isinstance(self.time_step, (int, float)) and 0 < self.time_step < math.inf):
-            raise ValueError(f"time_step must be a positive finite number or None, got {self.time_step!r}")
+            raise ValueError(
+                f"time_step must be a positive finite number or None, got {self.time_step!r}")
 
     def to_dict(self) -> dict:
         """Plain dict with the protocol's ``name`` and settings."""

@@ -12,7 +12,8 @@ from ._network import contact_network, network_statistics
 from ._queries import NetworkGroup, find_motif, group_by_network, parse_motif, statistics_table
 
 __all__ = [
-    "contact_network", "network_statistics", "canonical_key", "contacts_key", "colour_classes", "key_algorithm",
+    "contact_network", "network_statistics",
+    "canonical_key", "contacts_key", "colour_classes", "key_algorithm",
     "distance", "nearest", "SAME_MICROSTATE",
     "NetworkGroup", "group_by_network", "parse_motif", "find_motif", "statistics_table",
 ]

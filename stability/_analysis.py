@@ -134,7 +134,14 @@ class Analysis:
 
     @property
     def n_rattlers(self) -> int:
+        """Number of rattlers."""
         return int(self.rattlers.sum())
+
+    def contact_set(self) -> frozenset:
+        """Contacts between non-rattlers, ``(i, j)`` or ``(i, "left" | "right" | "bottom")``."""
+        r = self.rattlers
+        pairs = {(int(i), int(j)) for i, j in self.pair_contacts if not (r[i] or r[j])}
+        return frozenset(pairs | {(int(i), WALLS[w]) for i, w in self.wall_contacts if not r[i]})
 
 
 def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:

@@ -53,13 +53,6 @@ class StiffnessPath:
     reason: str = ""
 
 
-def _contact_set(analysis) -> frozenset:
-    r = analysis.rattlers
-    walls = ("left", "right", "bottom")
-    pairs = {(int(i), int(j)) for i, j in analysis.pair_contacts if not (r[i] or r[j])}
-    return frozenset(pairs | {(int(i), walls[w]) for i, w in analysis.wall_contacts if not r[i]})
-
-
 def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> StiffnessPath:
     """Follow one MS packing down to ``gamma_min``, then up until it fails: its gamma*.
 
@@ -105,7 +98,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
             return None, None, "a disk became a rattler"
         if np.linalg.norm(res.positions[mobile] - p[mobile]) > REARRANGEMENT:
             return None, None, "rearranged"
-        now = _contact_set(a)
+        now = a.contact_set()
         for c in sorted(now - contacts, key=str):
             changes.append((gamma, "gained", c))
         for c in sorted(contacts - now, key=str):
@@ -139,7 +132,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
             c[0] = scene.width - c[0]
         return c
 
-    pos, contacts, gamma, bad, why = sweep(pos, _contact_set(first), scene.gamma, gamma_min,
+    pos, contacts, gamma, bad, why = sweep(pos, first.contact_set(), scene.gamma, gamma_min,
                                            lambda g, p: None)
     if bad is not None:
         return StiffnessPath(math.nan, np.zeros(0), np.zeros((0, 2)), tuple(changes),

@@ -10,12 +10,6 @@ from mspackings.stability import analyze, stiffness_threshold
 pytestmark = pytest.mark.slow
 
 
-def _network(a):
-    r = a.rattlers
-    return (frozenset((int(i), int(j)) for i, j in a.pair_contacts if not (r[i] or r[j]))
-            | frozenset((int(i), -1 - int(w)) for i, w in a.wall_contacts if not r[i]))
-
-
 def test_newton_finish_agrees_with_plain_md_in_995_of_1000_trials():
     scene = Scene(n=7, width=4.25314)
     agree = 0
@@ -25,7 +19,7 @@ def test_newton_finish_agrees_with_plain_md_in_995_of_1000_trials():
         slow = _integrate(scene, start.copy(), Deposition(newton=False))
         assert fast.converged and slow.converged
         a, b = analyze(scene, fast.positions), analyze(scene, slow.positions)
-        agree += (np.array_equal(a.rattlers, b.rattlers) and _network(a) == _network(b)
+        agree += (np.array_equal(a.rattlers, b.rattlers) and a.contact_set() == b.contact_set()
                   and np.abs(fast.positions - slow.positions)[~a.rattlers].max() <= 1e-9)
     assert agree >= 995
 

@@ -179,7 +179,7 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
         if exists:
             stack.enter_context(store_lock(path))
         if client is None:
-            client = stack.enter_context(_local_client(workers))
+            client = stack.enter_context(_LocalClient(workers))
         if exists:
             writer = CatalogStore.open_for_resume(path)
             stored = writer.read()
@@ -216,7 +216,7 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
                      max_trials, saturation_factor, commit_interval, progress, handle_signals)
 
 
-class _local_client:
+class _LocalClient:
     """A local cluster of worker processes, one thread each, BLAS limited to one thread."""
 
     def __init__(self, workers):

@@ -51,12 +51,6 @@ def _baseline_trial(scene, start):
                             scene.wall_energy, scene.damping, scene.fmax, BASELINE_DT, 4_000_000)
 
 
-def _network(a):
-    r = a.rattlers
-    return (frozenset((int(i), int(j)) for i, j in a.pair_contacts if not (r[i] or r[j]))
-            | frozenset((int(i), -1 - int(w)) for i, w in a.wall_contacts if not r[i]))
-
-
 def deposit(trials: int = 1000, out=sys.stdout):
     say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
     scene = SCENE
@@ -98,7 +92,7 @@ def deposit(trials: int = 1000, out=sys.stdout):
     plain_rate = trials / (time.perf_counter() - t)
     for p_final, r in zip(final_e, plain_res):
         a, q = analyze(scene, p_final), analyze(scene, r.positions)
-        ok = (np.array_equal(a.rattlers, q.rattlers) and _network(a) == _network(q)
+        ok = (np.array_equal(a.rattlers, q.rattlers) and a.contact_set() == q.contact_set()
               and np.abs(p_final[~a.rattlers] - r.positions[~a.rattlers]).max() <= 1e-9)
         agree += ok
     say(f"\n[newton finish] plain MD at the engine's dt: {plain_rate:.1f} trials/s "
