@@ -206,17 +206,26 @@ def test_a_cell_barely_wider_than_one_disk():
     assert trials.converged.all()
     for p in trials.positions:
         a = analyze(scene, p)
-        assert a.stable or a.reason is not None
+        # too narrow for two disks side by side: a stacked column held by the walls, all MS
+        assert a.stable and not a.rattlers.any() and a.eigenvalues.size == 6
+        assert a.eigenvalues[0] > 0
+        order = np.argsort(p[:, 1])
+        touching = {tuple(sorted(c)) for c in a.pair_contacts.tolist()}
+        for lower, upper in zip(order[:-1], order[1:]):
+            assert tuple(sorted((int(lower), int(upper)))) in touching
         assert np.all(p[:, 0] > 0) and np.all(p[:, 0] < 1.26)
 
 
 @pytest.mark.parametrize("n", [1, 2])
 def test_n1_and_n2_are_reported_not_crashes(n):
+    """In width 2.65 one or two disks all end on the floor alone: rattlers, nothing left."""
     scene = Scene(n=n, width=2.65)
+    a_i = scene.diameters / 2
+    floor = a_i * (1 - scene.masses * scene.gamma * a_i / scene.wall_energy)
     for p in run_trials(scene, 0, range(4)).positions:
         a = analyze(scene, p)
-        assert a.stable or a.reason in ("no non-rattler left", "negative eigenvalue",
-                                        "non-rattler zero mode")
+        assert not a.stable and a.reason == "no non-rattler left" and a.rattlers.all()
+        np.testing.assert_allclose(p[:, 1], floor, atol=1e-12)
 
 
 def test_end_to_end_n3_every_trial_classified_and_states_stable_under_doubling():

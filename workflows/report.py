@@ -236,11 +236,14 @@ def report(store, out, *, stiffness: bool = False, stiffness_states: int = STIFF
     finite = d[np.isfinite(d)]
     spread = st["spread"]
     fig, ax = plt.subplots(figsize=(6, 4))
-    if finite.size:
-        ax.hist(np.log10(finite), bins=40, alpha=0.7, label=f"D: between states ({used} pairs)")
     pos_spread = spread[spread > 0]
+    logs = np.log10(np.concatenate([finite[finite > 0], pos_spread, [SAME_MICROSTATE]]))
+    bins = np.linspace(np.floor(logs.min()), np.ceil(logs.max()), 61)  # one set for both
+    if finite.size:
+        ax.hist(np.log10(finite[finite > 0]), bins=bins, alpha=0.7,
+                label=f"D: between states ({used} pairs)")
     if pos_spread.size:
-        ax.hist(np.log10(pos_spread), bins=40, alpha=0.7, label="C: within a state (spread)")
+        ax.hist(np.log10(pos_spread), bins=bins, alpha=0.7, label="C: within a state (spread)")
     ax.axvline(math.log10(SAME_MICROSTATE), color="k", ls="--", label="Delta R* = 0.01")
     ax.set_xlabel("log10 Delta R (sigma_s)")
     ax.set_ylabel("count")
