@@ -26,8 +26,13 @@ ENERGY_CHECK_EVERY = 1024
 
 
 @jit
-def _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, damping):
-    """Conservative forces into ``fc``, conservative plus damping into ``ft``; max |fc|^2."""
+def _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, floor_y, floor_v,
+            walls, gravity, damping):
+    """Conservative forces into ``fc``, conservative plus damping into ``ft``; max |fc|^2.
+
+    The floor lies at ``y = floor_y`` and moves at ``floor_v`` (0 and 0 but for the vibrated
+    protocol; ``y - 0.0`` and ``v - 0.0`` are exact, so a still floor changes no bit).
+    """
     n = pos.shape[0]
     for i in range(n):
         fc[i, 0] = 0.0
@@ -68,10 +73,11 @@ def _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, da
                 fc[i, 0] -= eps_w * (1.0 - h / ai) / ai
                 if damping:
                     ft[i, 0] -= b * vel[i, 0]
-            if yi < ai:
-                fc[i, 1] += eps_w * (1.0 - yi / ai) / ai
+            h = yi - floor_y
+            if h < ai:
+                fc[i, 1] += eps_w * (1.0 - h / ai) / ai
                 if damping:
-                    ft[i, 1] -= b * vel[i, 1]
+                    ft[i, 1] -= b * (vel[i, 1] - floor_v)
     worst = 0.0
     for i in range(n):
         f2 = fc[i, 0] * fc[i, 0] + fc[i, 1] * fc[i, 1]
@@ -86,12 +92,13 @@ def _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, da
 def _conservative_forces(pos, diam, mass, width, g, eps_w, fc, walls, gravity, damping):
     """Forces of springs, walls and gravity into ``fc``; returns max |fc|^2."""
     ft = np.empty_like(fc)
-    return _forces(pos, pos, diam, mass, width, g, eps_w, 0.0, fc, ft, walls, gravity, damping)
+    return _forces(pos, pos, diam, mass, width, g, eps_w, 0.0, fc, ft, 0.0, 0.0,
+                   walls, gravity, damping)
 
 
 @jit
-def _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping):
-    """Energy of springs, walls and gravity (zero of gravity at y = 0)."""
+def _potential_energy(pos, diam, mass, width, g, eps_w, floor_y, walls, gravity, damping):
+    """Energy of springs, walls and gravity (zero of gravity at y = 0; floor at ``floor_y``)."""
     n = pos.shape[0]
     e = 0.0
     for i in range(n):
@@ -109,7 +116,7 @@ def _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping)
                 u = 1.0 - math.sqrt(r2) / s
                 e += 0.5 * u * u
         if walls:
-            for h in (xi, width - xi, yi):
+            for h in (xi, width - xi, yi - floor_y):
                 if h < ai:
                     u = 1.0 - h / ai
                     e += 0.5 * eps_w * u * u
@@ -283,7 +290,7 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
     ft = np.empty((n, 2))
     inv_m = 1.0 / mass
     half = 0.5 * dt
-    worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft,
+    worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, 0.0, 0.0,
                     walls, gravity, damping)
     if worst < fmax * fmax:
         return CONVERGED, 0, worst
@@ -294,7 +301,8 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
             vel[i, 1] += half * ft[i, 1] * inv_m[i]
             pos[i, 0] += dt * vel[i, 0]
             pos[i, 1] += dt * vel[i, 1]
-        worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, walls, gravity, damping)
+        worst = _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, 0.0, 0.0,
+                        walls, gravity, damping)
         for i in range(n):
             vel[i, 0] += half * ft[i, 0] * inv_m[i]
             vel[i, 1] += half * ft[i, 1] * inv_m[i]
@@ -309,12 +317,75 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
                                              walls, gravity, damping)
                 return CONVERGED, step, worst
         if step % ENERGY_CHECK_EVERY == 0:
-            e = _potential_energy(pos, diam, mass, width, g, eps_w, walls, gravity, damping)
+            e = _potential_energy(pos, diam, mass, width, g, eps_w, 0.0, walls, gravity, damping)
             for i in range(n):
                 e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2)
             if not e <= energy_limit:
                 return BLOWUP, step, worst
     return BUDGET, max_steps, worst
+
+
+@jit
+def _vibrate(pos, vel, diam, mass, width, g, eps_w, b, dt, n_steps, amplitude, omega, phase,
+             walls, gravity, damping):
+    """Velocity Verlet for ``n_steps`` with the floor at ``y_f(t) = A (sin(w t + p) - sin p)``.
+
+    ``pos`` and ``vel`` are updated in place (the floor starts at y = 0; with A = 0 it stays
+    still). Returns (work, energy): the work the floor's spring and damping forces did on the
+    disks, integrated by the trapezoidal rule, and the final mechanical energy of the disks with
+    the floor where it is then; energy enters only through that work (tests check the balance).
+    """
+    n = pos.shape[0]
+    fc = np.empty((n, 2))
+    ft = np.empty((n, 2))
+    inv_m = 1.0 / mass
+    half = 0.5 * dt
+    s0 = math.sin(phase)
+    yf = 0.0
+    vf = amplitude * omega * math.cos(phase)
+    _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, yf, vf, walls, gravity, damping)
+    power_before = _floor_power(pos, vel, diam, eps_w, b, yf, vf, walls, damping)
+    work = 0.0
+    for step in range(1, n_steps + 1):
+        for i in range(n):
+            vel[i, 0] += half * ft[i, 0] * inv_m[i]
+            vel[i, 1] += half * ft[i, 1] * inv_m[i]
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+        t = step * dt
+        yf = amplitude * (math.sin(omega * t + phase) - s0)
+        vf = amplitude * omega * math.cos(omega * t + phase)
+        # the damping force uses the half-step velocities; the closing half kick is explicit
+        _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, yf, vf, walls, gravity, damping)
+        for i in range(n):
+            vel[i, 0] += half * ft[i, 0] * inv_m[i]
+            vel[i, 1] += half * ft[i, 1] * inv_m[i]
+        power = _floor_power(pos, vel, diam, eps_w, b, yf, vf, walls, damping)
+        work += half * (power_before + power)
+        power_before = power
+        if not math.isfinite(pos[0, 1]):
+            break
+    e = _potential_energy(pos, diam, mass, width, g, eps_w, yf, walls, gravity, damping)
+    for i in range(n):
+        e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2)
+    return work, e
+
+
+@jit
+def _floor_power(pos, vel, diam, eps_w, b, floor_y, floor_v, walls, damping):
+    """Power the floor (spring and contact damping) delivers to the disks: sum F_i,y v_floor."""
+    p = 0.0
+    if not walls:
+        return p
+    for i in range(pos.shape[0]):
+        ai = 0.5 * diam[i]
+        h = pos[i, 1] - floor_y
+        if h < ai:
+            f = eps_w * (1.0 - h / ai) / ai
+            if damping:
+                f -= b * (vel[i, 1] - floor_v)
+            p += f * floor_v
+    return p
 
 
 # --- entry points: one set per structure, the flags frozen in as compile-time constants ----
@@ -330,7 +401,7 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
 
     @jit
     def forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft):
-        return _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, W, G, D)
+        return _forces(pos, vel, diam, mass, width, g, eps_w, b, fc, ft, 0.0, 0.0, W, G, D)
 
     @jit
     def conservative_forces(pos, diam, mass, width, g, eps_w, fc):
@@ -338,7 +409,7 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
 
     @jit
     def potential_energy(pos, diam, mass, width, g, eps_w):
-        return _potential_energy(pos, diam, mass, width, g, eps_w, W, G, D)
+        return _potential_energy(pos, diam, mass, width, g, eps_w, 0.0, W, G, D)
 
     @jit
     def hessian(pos, diam, width, eps_w, min_force, keep, out):
@@ -362,7 +433,12 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
         return _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
                           energy_limit, newton_force, newton_every, newton_iter, W, G, D)
 
-    return SimpleNamespace(forces=forces, conservative_forces=conservative_forces,
+    @jit
+    def vibrate(pos, vel, diam, mass, width, g, eps_w, b, dt, n_steps, amplitude, omega, phase):
+        return _vibrate(pos, vel, diam, mass, width, g, eps_w, b, dt, n_steps, amplitude, omega,
+                        phase, W, G, D)
+
+    return SimpleNamespace(forces=forces, vibrate=vibrate, conservative_forces=conservative_forces,
                            potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
                            contact_list=contact_list,
                            newton=newton, integrate=integrate)

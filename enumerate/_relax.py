@@ -120,12 +120,14 @@ def _check_positions(scene: Scene, positions) -> np.ndarray:
     return np.ascontiguousarray(pos)
 
 
-def _integrate(scene: Scene, pos: np.ndarray, protocol: Deposition) -> Relaxed:
+def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None = None) -> Relaxed:
+    """Damped dynamics from ``pos`` (moved in place) at velocities ``vel`` (default at rest)."""
     k = kernels_for(scene)
-    vel = np.zeros_like(pos)
+    vel = np.zeros_like(pos) if vel is None else vel
     diam, mass = scene.diameters, scene.masses
     dt = protocol.time_step or time_step(scene)
     e0 = k.potential_energy(pos, diam, mass, scene.width, scene.gravity, scene.wall_energy)
+    e0 += 0.5 * float(np.sum(mass[:, None] * vel * vel))
     energy_limit = e0 + 0.5 * abs(e0) + 1e-9
     weight = scene.gravity if scene.has_gravity else 1.0
     newton_force = NEWTON_FORCE * weight if protocol.newton else 0.0

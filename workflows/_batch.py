@@ -1,4 +1,4 @@
-"""One deposition batch, as a Dask task: trials, stability, spectral and network identity."""
+"""Batches as Dask tasks (deposition trials, or cycles of vibrated chains), classified."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import Deposition, Scene, run_trials
+from mspackings.enumerate import Deposition, Scene, Trials, Vibrated, run_chain, run_trials
 from mspackings.graphs import contacts_key
 from mspackings.stability import analyze
 
-__all__ = ["BatchResult", "run_batch"]
+__all__ = ["BatchResult", "run_batch", "ChainPart", "run_chain_part", "join_parts"]
 
 
 @dataclass(frozen=True)
@@ -34,15 +34,9 @@ class BatchResult:
         return int(self.converged.size)
 
 
-def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,
-              mirror: bool = True) -> BatchResult:
-    """Run trials ``start .. stop - 1`` and classify each; arguments are plain (picklable) data."""
-    scene_obj = Scene.from_dict(scene)
-    protocol_obj = Deposition.from_dict(protocol)
-    t0 = time.perf_counter()
-    trials = run_trials(scene_obj, seed, range(start, stop), protocol_obj)
-    t1 = time.perf_counter()
-    b, n = stop - start, scene_obj.n
+def _classify(scene_obj, trials, mirror):
+    """Stability, spectrum, rattlers and network key of each converged trial."""
+    b, n = trials.trial.size, scene_obj.n
     stable = np.zeros(b, dtype=bool)
     rattlers = np.zeros((b, n), dtype=bool)
     eigenvalues = np.full((b, 2 * n), np.nan)
@@ -57,6 +51,74 @@ def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,
             eigenvalues[row, :analysis.eigenvalues.size] = analysis.eigenvalues
             keys[row] = contacts_key(scene_obj.species, analysis.rattlers, analysis.pair_contacts,
                                      analysis.wall_contacts, mirror=mirror)
+    return stable, rattlers, eigenvalues, tuple(keys)
+
+
+def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,
+              mirror: bool = True) -> BatchResult:
+    """Run trials ``start .. stop - 1`` and classify each; arguments are plain (picklable) data."""
+    scene_obj = Scene.from_dict(scene)
+    protocol_obj = Deposition.from_dict(protocol)
+    t0 = time.perf_counter()
+    trials = run_trials(scene_obj, seed, range(start, stop), protocol_obj)
+    t1 = time.perf_counter()
+    stable, rattlers, eigenvalues, keys = _classify(scene_obj, trials, mirror)
     t2 = time.perf_counter()
     return BatchResult(start, trials.converged, stable, trials.positions, rattlers, eigenvalues,
-                       tuple(keys), trials.steps, t1 - t0, t2 - t1)
+                       keys, trials.steps, t1 - t0, t2 - t1)
+
+
+@dataclass(frozen=True)
+class ChainPart:
+    """Cycles ``j0 .. j1 - 1`` of some chains of the vibrated protocol, classified."""
+
+    chains: tuple  # chain indices
+    j0: int
+    j1: int
+    result: BatchResult  # rows ordered by trial index; ``start`` is unused (-1)
+    trial: np.ndarray  # (B,) trial indices j K + c
+    end: np.ndarray  # (len(chains), n, 2): where each chain's next cycle starts
+
+
+def run_chain_part(scene: dict, protocol: dict, seed: int, chains: tuple, j0: int, j1: int,
+                   starts=None, mirror: bool = True) -> ChainPart:
+    """Cycles ``j0 .. j1 - 1`` of ``chains``; ``starts`` is the previous part (or its ``end``
+    array, or ``None`` at cycle 0). Arguments are plain data, or a Dask future of a part."""
+    scene_obj = Scene.from_dict(scene)
+    protocol_obj = Vibrated.from_dict(protocol)
+    if isinstance(starts, ChainPart):
+        starts = starts.end
+    t0 = time.perf_counter()
+    parts, ends = [], []
+    for row, c in enumerate(chains):
+        trials, end = run_chain(scene_obj, seed, c, range(j0, j1), protocol_obj,
+                                None if starts is None else starts[row])
+        parts.append(trials)
+        ends.append(end)
+    trial = np.concatenate([p.trial for p in parts])
+    order = np.argsort(trial, kind="stable")
+    merged = Trials(trial[order], *(np.concatenate([getattr(p, f) for p in parts])[order]
+                                    for f in ("positions", "converged", "max_force", "steps")))
+    t1 = time.perf_counter()
+    stable, rattlers, eigenvalues, keys = _classify(scene_obj, merged, mirror)
+    t2 = time.perf_counter()
+    result = BatchResult(-1, merged.converged, stable, merged.positions, rattlers, eigenvalues,
+                         keys, merged.steps, t1 - t0, t2 - t1)
+    return ChainPart(tuple(chains), j0, j1, result, merged.trial, np.array(ends))
+
+
+def join_parts(parts, start: int) -> BatchResult:
+    """One block of cycles from its parts (all chains): the trials from ``start`` on, in order."""
+    trial = np.concatenate([p.trial for p in parts])
+    order = np.argsort(trial, kind="stable")
+    keep = order[trial[order] >= start]
+    if keep.size and (trial[keep[0]] != start or np.any(np.diff(trial[keep]) != 1)):
+        raise ValueError("chain parts do not cover a contiguous block of trials")
+
+    def cat(name):
+        return np.concatenate([getattr(p.result, name) for p in parts])[keep]
+    keys = sum((p.result.keys for p in parts), ())
+    return BatchResult(start, cat("converged"), cat("stable"), cat("positions"), cat("rattlers"),
+                       cat("eigenvalues"), tuple(keys[i] for i in keep), cat("steps"),
+                       sum(p.result.trial_seconds for p in parts),
+                       sum(p.result.classify_seconds for p in parts))

@@ -14,11 +14,13 @@ from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from mspackings.enumerate import Deposition, Scene, acceptance_rate
+import numpy as np
+
+from mspackings.enumerate import Deposition, Scene, Vibrated, acceptance_rate
 from mspackings.graphs import SAME_MICROSTATE, key_algorithm
 from mspackings.stability import SPECTRUM_TOLERANCE
 
-from ._batch import run_batch
+from ._batch import join_parts, run_batch, run_chain_part
 from ._catalog import Catalog
 from ._store import CatalogStore, StoreError, _check_path, _read_attrs, store_lock
 
@@ -86,11 +88,25 @@ def _check_int(name, value, low):
     return value
 
 
+#: The campaign protocols by their stored name.
+PROTOCOLS = {Deposition.name: Deposition, Vibrated.name: Vibrated}
+
+
+def protocol_from_dict(data: dict):
+    """The protocol object a store's ``protocol`` attribute describes."""
+    name = data.get("name")
+    if name not in PROTOCOLS:
+        raise StoreError(f"protocol {name!r} cannot run a campaign; campaign protocols are "
+                         f"{', '.join(sorted(PROTOCOLS))}")
+    return PROTOCOLS[name].from_dict(data)
+
+
 @dataclass
 class _Run:
     catalog: Catalog
     store: CatalogStore
     wall_before: float
+    chain_starts: object = None  # (K, n, 2) at a vibrated resume: the stored commit's row
 
 
 def _prepare(path: Path, scene, seed, protocol, mirror):
@@ -106,7 +122,7 @@ def _prepare(path: Path, scene, seed, protocol, mirror):
                              f"campaign keeps its scene")
         if seed is not None and seed != attrs["seed"]:
             raise StoreError(f"seed {seed} differs from the store's seed {attrs['seed']}")
-        stored_protocol = Deposition.from_dict(attrs["protocol"])
+        stored_protocol = protocol_from_dict(attrs["protocol"])
         if protocol is not None and protocol.to_dict() != stored_protocol.to_dict():
             raise StoreError("protocol differs from the store's; a resumed campaign keeps its protocol")
         if mirror is not None and bool(mirror) != attrs["identity"]["mirror"]:
@@ -117,7 +133,13 @@ def _prepare(path: Path, scene, seed, protocol, mirror):
     acceptance_rate(scene)  # a scene whose start cannot be drawn is refused before any write
     seed = 0 if seed is None else seed
     _check_int("seed", seed, 0)
-    return scene, seed, protocol or Deposition(), True if mirror is None else bool(mirror), False
+    protocol = protocol or Deposition()
+    if not isinstance(protocol, tuple(PROTOCOLS.values())):
+        raise ValueError(f"protocol must be a Deposition or a Vibrated protocol, got "
+                         f"{type(protocol).__name__}")
+    if isinstance(protocol, Vibrated):
+        protocol.stages(scene)  # refuses a scene the protocol cannot run
+    return scene, seed, protocol, True if mirror is None else bool(mirror), False
 
 
 def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=None,
@@ -144,8 +166,10 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
     client : distributed.Client, optional
         The caller's Dask client; default a local cluster of ``workers`` processes with one
         thread each.
-    protocol : Deposition, optional
-        Must match a resumed store's.
+    protocol : Deposition or Vibrated, optional
+        Default ``Deposition()``; must match a resumed store's. With :class:`Vibrated`, trial
+        ``t = j K + c`` is cycle ``j`` of chain ``c``; Dask tasks then run blocks of cycles of
+        groups of chains, each depending on the previous block of its group.
     batch_size, min_trials, max_trials : int
         Trials per Dask task; the bounds on the trial count.
     saturation_factor : float
@@ -192,6 +216,8 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
                 disagreements=attrs["identity_disagreements"]["trials"],
                 violations=attrs["spread_violations"]["trials"], mirror=mirror)
             wall_before = float(attrs["wall_seconds"])
+            chain_starts = (stored.commits["chain_positions"][-1]
+                            if "chain_positions" in stored.commits and attrs["n_commits"] else None)
         else:
             # build the new store beside its place and rename it in: a kill while creating
             # leaves no half-made store at the path
@@ -204,14 +230,16 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
                 "identity": identity_settings(mirror), "versions": versions(),
                 "saturation_factor": saturation_factor,
                 "identity_disagreements": {"count": 0, "trials": []},
-                "spread_violations": {"count": 0, "trials": []}})
+                "spread_violations": {"count": 0, "trials": []}},
+                chains=protocol.chains if isinstance(protocol, Vibrated) else 0)
             if path.is_dir():
                 path.rmdir()  # an empty directory given as the store (_prepare checked it)
             os.rename(building, path)
             writer = CatalogStore.reopen(path)
             catalog = Catalog(scene, mirror=mirror)
             wall_before = 0.0
-        run = _Run(catalog, writer, wall_before)
+            chain_starts = None
+        run = _Run(catalog, writer, wall_before, chain_starts)
         return _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials,
                      max_trials, saturation_factor, commit_interval, progress, handle_signals)
 
@@ -252,6 +280,11 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
     interrupted = threading.Event()
     committing = threading.Event()
 
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    args = (client, scene, protocol, seed, mirror, batch_size, max_trials, workers)
+    plan = (_ChainPlan(*args, catalog.trials_done, run.chain_starts)
+            if isinstance(protocol, Vibrated) else _BatchPlan(*args, catalog.trials_done))
+
     def done() -> bool:
         return catalog.trials_done >= max_trials or (
             catalog.trials_done >= min_trials and catalog.saturated(factor))
@@ -261,7 +294,8 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         t = time.perf_counter()
         committing.set()  # a signal now only marks the run as interrupted
         try:
-            writer.commit(catalog, _attrs(catalog, factor), run.wall_before + t - start_time)
+            writer.commit(catalog, _attrs(catalog, factor), run.wall_before + t - start_time,
+                          plan.chain_starts(catalog.trials_done))
         finally:
             committing.clear()
         commit_seconds += time.perf_counter() - t
@@ -278,27 +312,15 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, on_signal)
 
-    scene_d, protocol_d = scene.to_dict(), protocol.to_dict()
-    workers = max(1, len(client.scheduler_info().get("workers", {})))
-    max_in_flight = 4 * workers
-    pending: dict = {}
-    ready: dict = {}
-    next_start = catalog.trials_done
     queue = as_completed()
     last_commit = time.perf_counter()
+
     def submit():
-        nonlocal next_start
-        while len(pending) + len(ready) < max_in_flight and next_start < max_trials:
-            stop = min(next_start + batch_size, max_trials)
-            future = client.submit(run_batch, scene_d, protocol_d, seed, next_start, stop, mirror,
-                                   pure=False)
-            pending[future.key] = future
+        for future in plan.submit():
             queue.add(future)
-            next_start = stop
 
     def final_commit():
-        for future in pending.values():
-            future.cancel()
+        plan.cancel()
         try:
             commit()
         except CampaignInterrupted:
@@ -310,14 +332,13 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         if not done():
             submit()
             for future in queue:
-                batch = future.result()
-                pending.pop(future.key, None)
-                ready[batch.start] = batch
+                plan.receive(future)
                 t = time.perf_counter()
                 merged_from = catalog.trials_done
-                while catalog.trials_done in ready and not done():
-                    catalog.merge_batch(ready.pop(catalog.trials_done), stop=max_trials,
-                                        should_stop=done)
+                while (batch := plan.ready.get(catalog.trials_done)) is not None and not done():
+                    del plan.ready[catalog.trials_done]
+                    merged = catalog.merge_batch(batch, stop=max_trials, should_stop=done)
+                    plan.merged(batch, merged)
                 merge_seconds += time.perf_counter() - t
                 if progress is not None:
                     progress(_snapshot(catalog, first_trial, start_time, run.wall_before))
@@ -349,6 +370,123 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         catalog.n_states, catalog.last_new_trial, catalog.ms_trials, run.wall_before + elapsed,
         elapsed, catalog.trials_done - first_trial, merge_seconds, commit_seconds,
         len(catalog.disagreements), len(catalog.violations))
+
+
+class _BatchPlan:
+    """Deposition: independent batches of consecutive trials, at most 4 per worker in flight."""
+
+    def __init__(self, client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
+                 next_start):
+        self.client = client
+        self.task = (scene.to_dict(), protocol.to_dict(), seed)
+        self.mirror, self.batch_size, self.max_trials = mirror, batch_size, max_trials
+        self.max_in_flight = 4 * workers
+        self.next_start = next_start
+        self.pending: dict = {}
+        self.ready: dict = {}  # start trial -> BatchResult, waiting for the merge
+
+    def submit(self) -> list:
+        new = []
+        while len(self.pending) + len(self.ready) < self.max_in_flight \
+                and self.next_start < self.max_trials:
+            stop = min(self.next_start + self.batch_size, self.max_trials)
+            future = self.client.submit(run_batch, *self.task, self.next_start, stop, self.mirror,
+                                        pure=False)
+            self.pending[future.key] = future
+            new.append(future)
+            self.next_start = stop
+        return new
+
+    def receive(self, future):
+        batch = future.result()
+        self.pending.pop(future.key, None)
+        self.ready[batch.start] = batch
+
+    def merged(self, batch, count):
+        pass
+
+    def chain_starts(self, trials_done):
+        return None
+
+    def cancel(self):
+        for future in self.pending.values():
+            future.cancel()
+
+
+class _ChainPlan(_BatchPlan):
+    """Vibrated chains: a block of cycles is one task per group of chains, each task depending
+    on its group's task of the previous block; a block is merged once all its groups are in."""
+
+    def __init__(self, client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
+                 next_start, chain_starts):
+        super().__init__(client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
+                         next_start)
+        k = protocol.chains
+        self.k, self.n = k, scene.n
+        groups = min(k, workers)
+        bounds = [round(g * k / groups) for g in range(groups + 1)]
+        self.groups = [tuple(range(bounds[g], bounds[g + 1])) for g in range(groups)]
+        self.cycles = max(1, math.ceil(batch_size / max(len(g) for g in self.groups)))
+        self.first = next_start  # trials below it are merged already (a resume)
+        self.next_cycle = next_start // k
+        self.blocks: dict = {}  # first cycle -> {group: ChainPart}
+        self.group_of: dict = {}  # future key -> group
+        self.max_blocks = 4
+        self.outputs: dict = {}  # trial -> positions of merged trials of the last two cycles
+        if self.next_cycle == 0:
+            self.previous = [None] * groups
+        else:
+            starts = np.asarray(chain_starts, dtype=np.float64)
+            self.previous = [starts[list(g)] for g in self.groups]
+            for c in range(k):
+                self.outputs[(self.next_cycle - 1) * k + c] = starts[c]
+
+    def submit(self) -> list:
+        new = []
+        while len(self.blocks) < self.max_blocks and self.next_cycle * self.k < self.max_trials:
+            j0 = self.next_cycle
+            j1 = min(j0 + self.cycles, math.ceil(self.max_trials / self.k))
+            self.blocks[j0] = {}
+            for g, chains in enumerate(self.groups):
+                future = self.client.submit(run_chain_part, *self.task, chains, j0, j1,
+                                            self.previous[g], self.mirror, pure=False)
+                self.group_of[future.key] = g
+                self.pending[future.key] = future
+                self.previous[g] = future
+                new.append(future)
+            self.next_cycle = j1
+        return new
+
+    def receive(self, future):
+        part = future.result()
+        self.pending.pop(future.key, None)
+        parts = self.blocks[part.j0]
+        parts[self.group_of.pop(future.key)] = part
+        if len(parts) == len(self.groups):
+            del self.blocks[part.j0]
+            start = max(self.first, part.j0 * self.k)
+            self.ready[start] = join_parts(list(parts.values()), start)
+
+    def merged(self, batch, count):
+        for row in range(count):
+            self.outputs[batch.start + row] = batch.positions[row]
+        done = batch.start + count
+        low = (done // self.k - 1) * self.k
+        for t in [t for t in self.outputs if t < low]:
+            del self.outputs[t]
+
+    def chain_starts(self, trials_done):
+        """(K, n, 2): the packing each chain's cycle ``trials_done // K`` starts from (NaN at 0)."""
+        j = trials_done // self.k
+        out = np.full((self.k, self.n, 2), np.nan)
+        if j > 0:
+            for c in range(self.k):
+                out[c] = self.outputs[(j - 1) * self.k + c]
+        return out
+
+    def cancel(self):
+        super().cancel()
+        self.blocks.clear()
 
 
 def _snapshot(catalog, first_trial, start_time, wall_before) -> dict:

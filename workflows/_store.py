@@ -18,7 +18,9 @@ from ._catalog import UNWRITTEN, counts_and_spreads
 
 __all__ = ["FORMAT", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore"]
 
-FORMAT = "mspackings-catalog/1"
+FORMAT = "mspackings-catalog/2"
+#: Formats this version reads: /1 is /2 without the protocol-specific arrays (README).
+READABLE_FORMATS = ("mspackings-catalog/1", FORMAT)
 STATE_CHUNK = 1024
 TRIAL_CHUNK = 65536
 COMMIT_CHUNK = 4096
@@ -57,8 +59,9 @@ def _read_attrs(p: Path) -> dict:
     except Exception as exc:  # noqa: BLE001 - any unreadable store is one error
         raise StoreError(f"{str(p)!r} is not a readable Zarr group: {exc}") from None
     attrs = dict(group.attrs)
-    if attrs.get("format") != FORMAT:
-        raise StoreError(f"{str(p)!r} has format {attrs.get('format')!r}; this version reads {FORMAT!r} only")
+    if attrs.get("format") not in READABLE_FORMATS:
+        raise StoreError(f"{str(p)!r} has format {attrs.get('format')!r}; this version reads "
+                         f"{' and '.join(map(repr, READABLE_FORMATS))} only")
     return attrs
 
 
@@ -79,7 +82,7 @@ def open_catalog(path) -> StoredCatalog:
     Raises
     ------
     StoreError
-        If the path is not a catalog of format ``mspackings-catalog/1``.
+        If the path is not a catalog of a format this version reads (``READABLE_FORMATS``).
     """
     p = _check_path(path)
     attrs = _read_attrs(p)
@@ -131,7 +134,8 @@ class CatalogStore:
 
     # --- creation and opening ------------------------------------------------------------
     @classmethod
-    def create(cls, path, n: int, attrs: dict) -> "CatalogStore":
+    def create(cls, path, n: int, attrs: dict, chains: int = 0) -> "CatalogStore":
+        """A new, empty store; ``chains`` > 0 adds ``commits/chain_positions`` (vibrated)."""
         p = Path(path)
         group = zarr.open_group(str(p), mode="w-", zarr_format=3)
         states = group.create_group("states")
@@ -150,8 +154,11 @@ class CatalogStore:
         for name, dtype in (("trials_done", "int64"), ("n_states", "int64"), ("wall_seconds", "float64")):
             commits.create_array(name, shape=(0,), chunks=(COMMIT_CHUNK,), dtype=dtype,
                                  fill_value=np.nan if dtype == "float64" else -1)
-        group.update_attributes({**attrs, "format": FORMAT, "trials_done": 0, "n_states": 0,
-                                 "n_commits": 0, "last_new_trial": -1, "saturated": False,
+        if chains:
+            commits.create_array("chain_positions", shape=(0, chains, n, 2),
+                                 chunks=(1, chains, n, 2), dtype="float64", fill_value=np.nan)
+        group.update_attributes({"saturated": False, **attrs, "format": FORMAT, "trials_done": 0,
+                                 "n_states": 0, "n_commits": 0, "last_new_trial": -1,
                                  "wall_seconds": 0.0})
         return cls(p, group)
 
@@ -182,7 +189,7 @@ class CatalogStore:
                 arr.resize((t,))
         for name, arr in g["commits"].arrays():
             if arr.shape[0] != c:
-                arr.resize((c,))
+                arr.resize((c,) + arr.shape[1:])
 
     def read(self) -> StoredCatalog:
         return open_catalog(self.path)
@@ -195,13 +202,15 @@ class CatalogStore:
                             for name, arr in self.group[sub].arrays()}
         return self._arrays
 
-    def commit(self, catalog, attrs: dict, wall_seconds: float):
+    def commit(self, catalog, attrs: dict, wall_seconds: float, chain_positions=None):
         """Append new rows, update counts and spreads, log the commit, then write the attributes.
 
         The array writes run concurrently (each grows its array and writes all its new rows);
         only when all are done are the attributes written, in one write of the root zarr.json:
         that is the commit point. Readers and resumes use rows below ``trials_done`` and
-        ``n_states`` only.
+        ``n_states`` only. ``chain_positions`` (K, n, 2), for the vibrated protocol, is where each
+        chain's cycle ``trials_done // K`` starts: one row per commit, so a resume reads the row
+        of its own commit.
         """
         h = self._handles()
         number = self.commits + 1
@@ -228,6 +237,9 @@ class CatalogStore:
             writes.append(("states/spread", s1, slice(0, s1), np.asarray(catalog.spread, dtype=np.float64)))
         for name, value in (("trials_done", t1), ("n_states", s1), ("wall_seconds", wall_seconds)):
             writes.append((f"commits/{name}", number, slice(number - 1, number), np.asarray([value])))
+        if chain_positions is not None:
+            writes.append(("commits/chain_positions", number, slice(number - 1, number),
+                           np.asarray(chain_positions, dtype=np.float64)[None]))
 
         async def grow_and_write(arr, length, where, values):
             if arr.shape[0] != length:

@@ -1,4 +1,5 @@
-"""The ``mspackings`` command line: campaign, states, info, report, scaling, compare, bench.
+"""The ``mspackings`` command line: campaign, states, info, report, scaling, compare, import,
+export, bench.
 
 Errors are one line, ``mspackings: error: ...``, never a traceback. Exit codes: 0 done; 1 a
 runtime failure after committing what was done; 2 bad input, a store of another format or in
@@ -64,8 +65,17 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--ratio", type=_float)
     scene.add_argument("--gamma", type=_float)
     scene.add_argument("--fmax", type=_float)
-    c.add_argument("--protocol", choices=["deposition"], default=None)
+    c.add_argument("--protocol", choices=["deposition", "vibrated"], default=None,
+                   help="default deposition (or the store's)")
     c.add_argument("--max-steps", type=_int, default=None, help="step budget of a trial")
+    vib = c.add_argument_group("vibrated protocol (for a new store; must match a resumed one)")
+    vib.add_argument("--small-diameter", type=_float, metavar="MM",
+                     help="sigma_s in mm, sets the time unit (required with --protocol vibrated)")
+    vib.add_argument("--chains", type=_int, help="independent chains K (default 8)")
+    vib.add_argument("--shake-acceleration", type=_float, metavar="GAMMA",
+                     help="peak acceleration A (2 pi f)^2 / g of the 50 Hz stage (default 10)")
+    vib.add_argument("--tap-acceleration", type=_float, metavar="GAMMA",
+                     help="peak acceleration of the 400 Hz stage (default 0.5)")
     c.add_argument("--seed", type=_int)
     c.add_argument("--no-mirror", action="store_true", default=None,
                    help="keep a packing and its mirror image apart (identity option)")
@@ -108,6 +118,31 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("store_b")
     cp.add_argument("--out")
 
+    im = sub.add_parser("import", help="a catalog (protocol measured) from tracked positions")
+    im.add_argument("store")
+    im.add_argument("file", help="CSV or NPZ with columns trial, x, y, diameter")
+    isc = im.add_argument_group("scene, in sigma_s (n defaults to the file's usual disk count)")
+    isc.add_argument("--n", type=_int)
+    isc.add_argument("--width", type=_float, required=True)
+    isc.add_argument("--ratio", type=_float)
+    isc.add_argument("--gamma", type=_float)
+    isc.add_argument("--fmax", type=_float)
+    im.add_argument("--length-unit", choices=["sigma", "mm"], default="sigma")
+    im.add_argument("--small-diameter", type=_float, metavar="MM",
+                    help="sigma_s in mm (required with --length-unit mm)")
+    im.add_argument("--same-microstate", type=_float, default=0.01, help="Delta R* (0.01)")
+    im.add_argument("--overlap-tolerance", type=_float, default=0.05)
+    im.add_argument("--diameter-tolerance", type=_float, default=0.05)
+    im.add_argument("--no-mirror", action="store_true")
+    im.add_argument("--json", action="store_true")
+
+    ex = sub.add_parser("export", help="one packing per MS trial of STORE, in the import format")
+    ex.add_argument("store")
+    ex.add_argument("file", help="output .csv or .npz")
+    ex.add_argument("--position-noise", type=_float, default=0.0, metavar="S",
+                    help="Gaussian noise, sigma_s (the paper's tracking: 6e-6)")
+    ex.add_argument("--seed", type=_int, default=0)
+
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
     b.add_argument("what", choices=["deposit", "scaling"])
     b.add_argument("--trials", type=_int, default=None)
@@ -115,10 +150,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # --- campaign ------------------------------------------------------------------------------
+VIBRATED_OPTIONS = ("small_diameter", "chains", "shake_acceleration", "tap_acceleration")
+
+
 def _scene_and_protocol(args):
-    from mspackings.enumerate import Deposition, Scene
+    from mspackings.enumerate import Deposition, Scene, Vibrated
 
     given = {k: getattr(args, k) for k in SCENE_OPTIONS if getattr(args, k) is not None}
+    vibrated = {k: getattr(args, k) for k in VIBRATED_OPTIONS if getattr(args, k) is not None}
     store_exists = os.path.isdir(args.store) and os.path.exists(os.path.join(args.store, "zarr.json"))
     if store_exists:
         from mspackings.workflows import StoreError
@@ -132,17 +171,34 @@ def _scene_and_protocol(args):
             if stored.get(key) != value:
                 raise UsageError(f"--{key} {value:g} differs from the store's {key} = {stored.get(key)!r}; "
                                  f"a resumed campaign keeps its scene")
-        scene = None
-        protocol = None
-        if args.max_steps is not None:
-            if attrs["protocol"].get("max_steps") != args.max_steps:
-                raise UsageError("--max-steps differs from the store's protocol")
-    else:
+        protocol = attrs["protocol"]
+        if args.protocol is not None and args.protocol != protocol.get("name"):
+            raise UsageError(f"--protocol {args.protocol} differs from the store's protocol "
+                             f"{protocol.get('name')!r}")
+        for key, value in {**vibrated, **({} if args.max_steps is None
+                                          else {"max_steps": args.max_steps})}.items():
+            if protocol.get(key) != value:
+                raise UsageError(f"--{key.replace('_', '-')} {value:g} differs from the store's "
+                                 f"protocol ({key} = {protocol.get(key)!r})")
+        return None, None
+    try:
+        scene = Scene(**{**DEFAULT_SCENE, **given})
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    steps = {} if args.max_steps is None else {"max_steps": args.max_steps}
+    if args.protocol == "vibrated":
+        if "small_diameter" not in vibrated:
+            raise UsageError("--small-diameter MM is required with --protocol vibrated (it sets "
+                             "the time unit t0 = sqrt(gamma sigma_s / g))")
         try:
-            scene = Scene(**{**DEFAULT_SCENE, **given})
+            protocol = Vibrated(**vibrated, **steps)
+            protocol.stages(scene)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
-        protocol = Deposition(**({} if args.max_steps is None else {"max_steps": args.max_steps}))
+    else:
+        if vibrated:
+            raise UsageError(f"--{next(iter(vibrated)).replace('_', '-')} needs --protocol vibrated")
+        protocol = Deposition(**steps)
     return scene, protocol
 
 
@@ -283,13 +339,15 @@ def cmd_info(args) -> int:
     a = cat.attrs
     keys = ("format", "scene", "protocol", "seed", "identity", "versions", "trials_done",
             "n_states", "last_new_trial", "saturation_factor", "saturated", "wall_seconds",
-            "identity_disagreements", "spread_violations")
+            "identity_disagreements", "spread_violations", "import")
     info = {k: a.get(k) for k in keys}
     if args.json:
         print(json.dumps(info))
         return 0
     for k in keys:
         v = info[k]
+        if k == "import" and v is None:
+            continue
         if isinstance(v, dict) and "trials" in v:
             v = f"{v['count']} (trials {v['trials'][:10]}{'...' if v['count'] > 10 else ''})"
         print(f"{k:>24}: {v}")
@@ -335,6 +393,50 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_import(args) -> int:
+    from mspackings.enumerate import Scene
+    from mspackings.workflows import StoreError
+    from mspackings.workflows._experiment import import_measured, read_packings
+
+    if os.path.exists(args.store) and not os.path.isdir(args.store):
+        raise UsageError(f"store {args.store!r} is a file, not a store directory")
+    try:
+        n = args.n
+        if n is None:
+            trial = read_packings(args.file)["trial"]
+            counts = np.unique(trial, return_counts=True)[1]
+            n = int(np.bincount(counts).argmax()) if counts.size else 0
+        scene = Scene(n=n, width=args.width, **{k: getattr(args, k) for k in ("ratio", "gamma", "fmax")
+                                                 if getattr(args, k) is not None})
+        result = import_measured(args.file, args.store, scene, length_unit=args.length_unit,
+                                 small_diameter=args.small_diameter,
+                                 same_microstate=args.same_microstate, mirror=not args.no_mirror,
+                                 overlap_tolerance=args.overlap_tolerance,
+                                 diameter_tolerance=args.diameter_tolerance)
+    except (StoreError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    if args.json:
+        print(json.dumps(result.to_dict()))
+        return 0
+    skipped = ", ".join(f"{k} {v}" for k, v in result.skipped.items()) or "none"
+    print(f"kept {result.trials_kept} of {result.trials_read} trials (skipped: {skipped}); "
+          f"{result.n_states} microstates, {result.model_stable} MS when relaxed in the model")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from mspackings.workflows import StoreError
+    from mspackings.workflows._experiment import export_packings
+    _open(args.store)
+    try:
+        written = export_packings(args.store, args.file, position_noise=args.position_noise,
+                                  seed=args.seed)
+    except (StoreError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    print(f"wrote {written} packings to {args.file}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from mspackings.workflows import bench
     return bench.main([args.what] + ([] if args.trials is None else ["--trials", str(args.trials)]))
@@ -347,7 +449,7 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         handler = {"campaign": cmd_campaign, "states": cmd_states, "info": cmd_info,
                    "report": cmd_report, "scaling": cmd_scaling, "compare": cmd_compare,
-                   "bench": cmd_bench}[args.command]
+                   "import": cmd_import, "export": cmd_export, "bench": cmd_bench}[args.command]
         return handler(args)
     except UsageError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

@@ -343,11 +343,15 @@ def compare(store_a, store_b, out=None) -> dict:
     mirror = ca.attrs["identity"]["mirror"] and cb.attrs["identity"]["mirror"]
     sa, sb = ca.states, cb.states
     na, nb = len(sa["count"]), len(sb["count"])
+    # a measured catalog knows no rattlers: then Delta R runs over all disks on both sides
+    measured = "measured" in (ca.attrs["protocol"].get("name"), cb.attrs["protocol"].get("name"))
+    none = np.zeros(scene_b.n, dtype=bool)
     dist = np.full((na, nb), np.inf)
     for i in range(na):
         for j in range(nb):
             dist[i, j] = distance(scene_b, sa["positions"][i], sb["positions"][j],
-                                  rattlers_a=sa["rattlers"][i], rattlers_b=sb["rattlers"][j],
+                                  rattlers_a=none if measured else sa["rattlers"][i],
+                                  rattlers_b=none if measured else sb["rattlers"][j],
                                   mirror=mirror)
     srt = np.sort(dist, axis=1)
     d_n = srt[:, 0] if nb else np.full(na, np.inf)
@@ -365,11 +369,16 @@ def compare(store_a, store_b, out=None) -> dict:
     unmatched = [i for i in range(na) if i not in match]
     not_ms = 0
     for i in unmatched:
+        if "model_stable" in sa:  # a measured catalog relaxed its states in the model already
+            not_ms += int(not sa["model_stable"][i])
+            continue
         res = relax(scene_b, sa["positions"][i])
         if not (res.converged and analyze(scene_b, res.positions).stable):
             not_ms += 1
     order = np.argsort(d_n, kind="stable")
     result = {"store_a": str(store_a), "store_b": str(store_b), "states_a": na, "states_b": nb,
+              "protocol_a": ca.attrs["protocol"].get("name"),
+              "protocol_b": cb.attrs["protocol"].get("name"), "all_disks": measured,
               "k_star": len(match), "matched": {str(k): v for k, v in match.items()},
               "delta_r_nearest": d_n[order].tolist(), "delta_r_next": d_nn[order].tolist(),
               "order": order.tolist(), "p_a": p_a.tolist(), "p_b": p_b.tolist(), "rms": rms,

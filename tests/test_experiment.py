@@ -1,0 +1,290 @@
+"""Experiments: measured packings in, simulated packings out, the vibrated-bed protocol."""
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mspackings.enumerate import (STANDARD_GRAVITY, Scene, Vibrated, random_start, run_chain,
+                                  run_vibrated, time_step, trial_rng, vibrate_cycle)
+from mspackings.enumerate._kernels import kernels_for
+from mspackings.graphs import distance
+from mspackings.stability import analyze
+from mspackings.workflows import open_catalog, run_campaign
+from mspackings.workflows._experiment import UNUSABLE, export_packings, import_measured
+
+SCENE = Scene(n=4, width=2.65)
+VIB = Vibrated(small_diameter=4.0, chains=3)
+
+
+def cli(*args, check=None):
+    exe = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())"]
+    proc = subprocess.run(exe + [str(a) for a in args], capture_output=True, text=True, timeout=300)
+    if check is not None:
+        assert proc.returncode == check, proc.stderr
+    return proc
+
+
+# --- the vibrated protocol ------------------------------------------------------------------
+def test_time_unit_and_amplitudes():
+    scene = Scene(n=4, width=2.65, gamma=1.85e-3)
+    t0 = VIB.time_unit(scene)
+    assert t0 == pytest.approx(math.sqrt(1.85e-3 * 4e-3 / STANDARD_GRAVITY), rel=1e-15)
+    shake, rest, tap = VIB.stages(scene)
+    # back to physical units: A sigma_s (2 pi f)^2 / g is the peak acceleration asked for
+    for (name, amp, omega, steps), f, accel, seconds in ((shake, 50, 10.0, 0.1), (tap, 400, 0.5, 0.5)):
+        assert omega / t0 == pytest.approx(2 * math.pi * f)
+        assert amp * 4e-3 * (2 * math.pi * f) ** 2 / STANDARD_GRAVITY == pytest.approx(accel)
+        assert steps * time_step(scene) * t0 == pytest.approx(seconds, rel=1e-3)
+    assert rest[1] == 0.0
+    with pytest.raises(ValueError, match="small_diameter"):
+        Vibrated(small_diameter=0.0)
+    with pytest.raises(ValueError, match="chains"):
+        Vibrated(small_diameter=4.0, chains=0)
+    # a cycle too long to run (stages of hours, or a tiny gamma) is refused in one line
+    with pytest.raises(ValueError, match="small_diameter: a cycle of"):
+        Vibrated(small_diameter=4.0, rest_seconds=1e5).stages(scene)
+
+
+def _floor_energy_balance(dt):
+    scene = Scene(n=4, width=2.65, damping=0.0)
+    k = kernels_for(scene)
+    pos = random_start(scene, trial_rng(3, 1))
+    pos[:, 1] -= pos[:, 1].min() - 0.5  # the lowest disk touches the floor
+    vel = np.zeros_like(pos)
+    e0 = k.potential_energy(pos, scene.diameters, scene.masses, scene.width, scene.gravity,
+                            scene.wall_energy)
+    amp, omega = 0.05, 0.6
+    steps = int(round(60.0 / dt))
+    work, e1 = k.vibrate(pos, vel, scene.diameters, scene.masses, scene.width, scene.gravity,
+                         scene.wall_energy, 0.0, dt, steps, amp, omega, 0.3)
+    return e1 - e0, work
+
+
+def test_vibrated_floor_is_the_only_energy_source():
+    # without damping the energy gained equals the work of the floor, to O(dt^2)
+    errors = []
+    for dt in (0.02, 0.01):
+        gain, work = _floor_energy_balance(dt)
+        assert abs(work) > 1e-3
+        errors.append(abs(gain - work))
+    assert errors[1] < 0.02 * abs(work)
+    assert errors[1] < errors[0] / 3
+    # a still floor: conserved without damping, never gained with it
+    for damping in (0.0, 0.25):
+        scene = Scene(n=4, width=2.65, damping=damping)
+        k = kernels_for(scene)
+        pos = random_start(scene, trial_rng(4, 2))
+        vel = np.zeros_like(pos)
+        e0 = k.potential_energy(pos, scene.diameters, scene.masses, scene.width, scene.gravity,
+                                scene.wall_energy)
+        work, e1 = k.vibrate(pos, vel, scene.diameters, scene.masses, scene.width, scene.gravity,
+                             scene.wall_energy, damping, 0.01, 5000, 0.0, 1.0, 0.0)
+        assert work == 0.0
+        if damping == 0.0:
+            assert e1 == pytest.approx(e0, rel=1e-4)
+        else:
+            assert e1 < e0
+
+
+def test_vibrated_chains_reproducible_and_stable():
+    a = run_vibrated(SCENE, 11, 4, VIB)
+    b = run_vibrated(SCENE, 11, 4, VIB)
+    assert np.array_equal(a.trial, np.arange(12))
+    assert np.array_equal(a.positions, b.positions)
+    # a chain split at any cycle continues bit-identically from its end packing
+    first, end = run_chain(SCENE, 11, 1, range(2), VIB)
+    rest, _ = run_chain(SCENE, 11, 1, range(2, 4), VIB, start=end)
+    assert np.array_equal(np.concatenate([first.positions, rest.positions]), a.positions[1::3])
+    assert np.array_equal(rest.trial, [7, 10])
+    assert a.converged.all()
+    stable = [analyze(SCENE, p) for p in a.positions]
+    assert sum(s.stable for s in stable) >= 10
+    for s, p in zip(stable, a.positions):  # every MS packing is in force balance
+        if s.stable:
+            assert s.max_force < SCENE.fmax
+    # the shake moves the bed: successive cycles of a chain are not all one packing
+    assert len({tuple(np.round(np.sort(p[:, 1]), 6)) for p in a.positions[0::3]}) > 1
+    log = []
+    vibrate_cycle(SCENE, a.positions[0], VIB, trial_rng(0, 0), energy_log=log)
+    assert [row[0] for row in log] == ["shake", "rest", "tap"]
+    assert log[0][1] > 0 and log[1][1] == 0.0  # energy comes in while shaking, none at rest
+    with pytest.raises(ValueError, match="start"):
+        run_chain(SCENE, 11, 0, range(2, 3), VIB)
+    with pytest.raises(ValueError, match="chain"):
+        run_chain(SCENE, 11, 3, range(2), VIB)
+
+
+def test_vibrated_campaign_same_catalog_any_split(tmp_path):
+    ref = tmp_path / "ref.zarr"
+    run_campaign(SCENE, ref, seed=2, protocol=VIB, workers=2, batch_size=4, max_trials=40,
+                 min_trials=0)
+    # one worker, other batch sizes, resumed at a multiple of K and in the middle of a cycle
+    other = tmp_path / "other.zarr"
+    run_campaign(SCENE, other, seed=2, protocol=VIB, workers=1, batch_size=7, max_trials=13,
+                 min_trials=0)
+    run_campaign(None, other, workers=1, batch_size=2, max_trials=21, min_trials=0)
+    run_campaign(None, other, workers=2, batch_size=5, max_trials=40, min_trials=0)
+    a, b = open_catalog(ref), open_catalog(other)
+    assert a.attrs["protocol"] == VIB.to_dict() and a.attrs["trials_done"] == 40
+    for group in ("states", "trials"):
+        for name in getattr(a, group):
+            assert np.array_equal(getattr(a, group)[name], getattr(b, group)[name],
+                                  equal_nan=name != "graph_key"), name
+    assert b.commits["chain_positions"].shape == (b.attrs["n_commits"], 3, 4, 2)
+    # the store's trial log agrees with the library run trial for trial
+    direct = run_vibrated(SCENE, 2, 14, VIB)
+    ms = [analyze(SCENE, p).stable for p in direct.positions[:40]]
+    assert np.array_equal(a.trials["state"] >= 0, ms)
+
+
+# --- export and import -----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sim") / "sim.zarr"
+    run_campaign(SCENE, path, seed=4, workers=1, batch_size=64, max_trials=1500, min_trials=0)
+    return path
+
+
+def _read_csv(path):
+    return np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+def _write_csv(path, rows):
+    with open(path, "w") as fh:
+        fh.write("trial,x,y,diameter\n")
+        np.savetxt(fh, rows, fmt=["%d", "%.17g", "%.17g", "%.17g"], delimiter=",")
+
+
+def test_export_import_recovers_states_and_counts(simulated, tmp_path):
+    sim = open_catalog(simulated)
+    L = SCENE.width
+    csv = tmp_path / "exp.csv"
+    written = export_packings(simulated, csv, position_noise=6e-6, seed=9)
+    assert written == int((sim.trials["state"] >= 0).sum())
+    rows = _read_csv(csv)
+    # disks come shuffled: the scene's order (small first) would be sorted in every trial
+    blocks = rows[:, 3].reshape(-1, SCENE.n)
+    assert np.mean(np.all(np.diff(blocks, axis=1) >= 0, axis=1)) < 0.5
+    # mirrored copies of the first 30 packings, as new trials
+    labels = np.unique(rows[:, 0])
+    mirrored = rows[np.isin(rows[:, 0], labels[:30])].copy()
+    mirrored[:, 0] += 100_000
+    mirrored[:, 1] = L - mirrored[:, 1]
+    # one broken trial of each kind
+    base = rows[rows[:, 0] == labels[0]]
+    broken = {}
+    for label, kind in enumerate(("disks", "nan", "outside", "overlap", "diameter"), 200_000):
+        b = base.copy()
+        b[:, 0] = label
+        if kind == "disks":
+            b = b[:-1]
+        elif kind == "nan":
+            b[1, 2] = np.nan
+        elif kind == "outside":
+            b[0, 1] = L + 0.2
+        elif kind == "overlap":  # a disk 0.3 above another of its size: inside the cell
+            i, j = np.flatnonzero(b[:, 3] == b[0, 3])[:2]
+            b[j, 1:3] = b[i, 1:3] + [0.0, 0.3]
+        else:
+            b[2, 3] = 1.12
+        broken[label] = kind
+        mirrored = np.vstack([mirrored, b])
+    _write_csv(csv, np.vstack([rows, mirrored]))
+    res = import_measured(csv, tmp_path / "m.zarr", SCENE)
+    assert res.skipped == {k: 1 for k in ("disks", "nan", "diameter", "outside", "overlap")}
+    assert {res.skipped_trials[kind][0]: kind for kind in res.skipped} == broken
+    assert res.trials_kept == written + 30 and res.n_states == sim.attrs["n_states"]
+    m = open_catalog(tmp_path / "m.zarr")
+    assert m.attrs["protocol"]["name"] == "measured" and m.attrs["seed"] is None
+    assert m.attrs["saturated"] is None and m.attrs["saturation_factor"] is None
+    state_of_label = dict(zip(m.trials["label"].tolist(), m.trials["state"].tolist()))
+    assert all(state_of_label[label] == UNUSABLE for label in broken)
+    # each measured microstate is one simulated state, with its count (plus the mirrored copies)
+    none = np.zeros(SCENE.n, dtype=bool)
+    extra = np.bincount(sim.trials["state"][labels[:30].astype(int)], minlength=sim.attrs["n_states"])
+    for i in range(m.attrs["n_states"]):
+        d = [distance(SCENE, m.states["positions"][i], p, rattlers_a=none, rattlers_b=none)
+             for p in sim.states["positions"]]
+        j = int(np.argmin(d))
+        assert d[j] < 1e-4
+        assert m.states["count"][i] == sim.states["count"][j] + extra[j]
+        assert sim.states["first_trial"][j] == m.trials["label"][m.states["first_trial"][i]]
+    assert m.states["spread"].max() < 1e-3  # the noise, far below Delta R*
+    assert m.states["model_stable"].all()
+    assert np.isnan(m.states["eigenvalues"]).all()
+    lam = m.states["model_eigenvalues"]
+    assert np.all(np.nan_to_num(lam, nan=1.0) > 0)
+
+
+def test_import_units_and_compare(simulated, tmp_path):
+    csv, mm = tmp_path / "exp.csv", tmp_path / "exp_mm.npz"
+    export_packings(simulated, csv, seed=1)
+    rows = _read_csv(csv)
+    np.savez(mm, trial=rows[:, 0], x=rows[:, 1] * 3.97, y=rows[:, 2] * 3.97,
+             diameter=rows[:, 3] * 3.97)
+    a = import_measured(csv, tmp_path / "a.zarr", SCENE)
+    b = import_measured(mm, tmp_path / "b.zarr", SCENE, length_unit="mm", small_diameter=3.97)
+    assert a.to_dict() | {"store": ""} == b.to_dict() | {"store": ""}
+    ca, cb = open_catalog(tmp_path / "a.zarr"), open_catalog(tmp_path / "b.zarr")
+    assert np.allclose(ca.states["positions"], cb.states["positions"], atol=1e-12, rtol=0)
+    assert np.array_equal(ca.trials["state"], cb.trials["state"])
+    cli("compare", tmp_path / "a.zarr", simulated, "--out", tmp_path / "cmp", check=0)
+    out = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert out["k_star"] == out["states_a"] == out["states_b"]
+    assert out["rms"] < 1e-12 and out["all_disks"]
+
+
+def test_import_and_export_refuse_bad_input(simulated, tmp_path):
+    good = tmp_path / "g.csv"
+    export_packings(simulated, good)
+    bad_header = tmp_path / "h.csv"
+    bad_header.write_text("trial,x,y\n0,1,1\n")
+    store = tmp_path / "s.zarr"
+    cases = [
+        (["import", store, tmp_path / "missing.csv", "--width", "2.65"], "does not exist"),
+        (["import", store, bad_header, "--width", "2.65"], "diameter"),
+        (["import", store, good, "--width", "2.65", "--length-unit", "mm"], "small_diameter"),
+        (["import", store, good, "--width", "2.65", "--same-microstate", "0"], "same_microstate"),
+        (["import", store, good, "--width", "0.5"], "width"),
+        (["import", simulated, good, "--width", "2.65"], "exists"),
+        (["export", simulated, tmp_path / "x.txt"], ".csv or .npz"),
+        (["export", simulated, tmp_path / "x.csv", "--position-noise", "-1"], "position_noise"),
+    ]
+    before = open_catalog(simulated).trials["state"].copy()
+    for args, needle in cases:
+        proc = cli(*args)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert proc.stderr.startswith("mspackings: error:") and needle in proc.stderr, proc.stderr
+        assert proc.stderr.count("\n") == 1
+    assert not store.exists()
+    assert np.array_equal(open_catalog(simulated).trials["state"], before)
+    proc = cli("import", store, good, "--width", "2.65", check=0)
+    assert "kept" in proc.stdout
+    proc = cli("campaign", store)
+    assert proc.returncode == 2 and "measured" in proc.stderr
+    proc = cli("export", store, tmp_path / "y.csv")
+    assert proc.returncode == 2 and "measured" in proc.stderr
+
+
+def test_vibrated_cli_requires_and_keeps_its_settings(tmp_path):
+    store = tmp_path / "v.zarr"
+    base = ["campaign", store, "--n", "4", "--width", "2.65", "-q"]
+    proc = cli(*base, "--protocol", "vibrated")
+    assert proc.returncode == 2 and "--small-diameter" in proc.stderr
+    proc = cli(*base, "--chains", "2")
+    assert proc.returncode == 2 and "--protocol vibrated" in proc.stderr
+    cli(*base, "--protocol", "vibrated", "--small-diameter", "4", "--chains", "2",
+        "--max-trials", "6", "--min-trials", "0", "--workers", "1", check=0)
+    for extra, needle in ((["--chains", "3"], "chains"), (["--protocol", "deposition"], "protocol"),
+                          (["--small-diameter", "5"], "small-diameter")):
+        proc = cli("campaign", store, *extra, "--workers", "1")
+        assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
+    proc = cli("campaign", store, "--max-trials", "10", "--min-trials", "0", "--workers", "1",
+               "--json", check=0)
+    assert json.loads(proc.stdout)["trials_done"] == 10
