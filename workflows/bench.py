@@ -15,6 +15,7 @@ what to quote.
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import platform
@@ -165,23 +166,55 @@ def _resample(rng, counts: dict) -> dict:
     return dict(zip(keys, draw.tolist()))
 
 
-def scaling(trials: int = 6000, out=sys.stdout):
+def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
+    """Trials per second of a campaign on 1 and on 2 local workers, and their ratio.
+
+    Each worker count gets one cluster for a warm-up campaign and the timed ones, so every timed
+    run finds its workers started and their kernels loaded (a fresh cluster spends about 2 s per
+    worker loading them, which would count against the shorter 2-worker run). The runs alternate
+    between the two clusters; medians are quoted.
+    """
+    from distributed import Client, LocalCluster
+
     from mspackings.workflows import run_campaign
     say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
     say(f"machine: {machine()}")
-    rates = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as tmp:
-            # a warm-up run so that both measure warm kernels
-            run_campaign(SCENE, os.path.join(tmp, "warm"), seed=1, workers=workers,
-                         max_trials=64 * workers, saturation_factor=1e9, min_trials=0)
-            r = run_campaign(SCENE, os.path.join(tmp, "s"), seed=1, workers=workers,
-                             max_trials=trials, saturation_factor=1e9, batch_size=32)
-        rates[workers] = r.trials_per_second
-        say(f"  workers={workers}: {r.trials_per_second:8.1f} trials/s over {r.run_seconds:.1f} s; "
-            f"client merge {r.merge_seconds / r.run_seconds:.2%} and commits "
-            f"{r.commit_seconds / r.run_seconds:.2%} of the wall time")
-    say(f"  scaling 1 -> 2 workers: {rates[2] / rates[1]:.2f}x")
+    say(f"scene: N = {SCENE.n}, width {SCENE.width}; {trials} trials a run, batch size 32, "
+        f"{repeats} runs per worker count, alternating")
+    clusters, clients = {}, {}
+    runs = {1: [], 2: []}
+    try:
+        for workers in (1, 2):
+            clusters[workers] = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=":0",
+                                             silence_logs=logging.ERROR)
+            clients[workers] = Client(clusters[workers])
+            with tempfile.TemporaryDirectory() as tmp:
+                run_campaign(SCENE, os.path.join(tmp, "warm"), seed=1, client=clients[workers],
+                             max_trials=64 * workers, saturation_factor=1e9, min_trials=0)
+        for repeat in range(repeats):
+            for workers in (1, 2):
+                with tempfile.TemporaryDirectory() as tmp:
+                    r = run_campaign(SCENE, os.path.join(tmp, "s"), seed=1 + repeat,
+                                     client=clients[workers], max_trials=trials,
+                                     saturation_factor=1e9, batch_size=32)
+                runs[workers].append(r)
+                say(f"  workers={workers}: {r.trials_per_second:8.1f} trials/s over "
+                    f"{r.run_seconds:.1f} s; client merge {r.merge_seconds / r.run_seconds:.2%} "
+                    f"and commits {r.commit_seconds / r.run_seconds:.2%} of the wall time")
+    finally:
+        for workers in clients:
+            clients[workers].close()
+            clusters[workers].close()
+    rate = {w: statistics.median(r.trials_per_second for r in runs[w]) for w in runs}
+    ratios = [b.trials_per_second / a.trials_per_second for a, b in zip(runs[1], runs[2])]
+    share = statistics.median((r.merge_seconds + r.commit_seconds) / r.run_seconds
+                              for r in runs[1] + runs[2])
+    say(f"  median trials/s: 1 worker {rate[1]:.1f}, 2 workers {rate[2]:.1f}")
+    say(f"  scaling 1 -> 2 workers: {rate[2] / rate[1]:.2f}x (median; runs "
+        f"{', '.join(f'{x:.2f}' for x in ratios)})")
+    say(f"  client merge + commits: median {share:.2%} of the wall time")
+    return rate[2] / rate[1]
 
 
 def main(argv=None) -> int:

@@ -457,6 +457,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (``| head``): nothing to report
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except Exception as exc:  # noqa: BLE001 - a runtime failure is one line, exit 1
         print(f"{PROG}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
