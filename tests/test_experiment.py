@@ -245,8 +245,11 @@ def test_import_and_export_refuse_bad_input(simulated, tmp_path):
     export_packings(simulated, good)
     bad_header = tmp_path / "h.csv"
     bad_header.write_text("trial,x,y\n0,1,1\n")
+    empty = tmp_path / "e.csv"
+    empty.write_text("trial,x,y,diameter\n")
     store = tmp_path / "s.zarr"
     cases = [
+        (["import", store, empty, "--width", "2.65"], "no rows"),
         (["import", store, tmp_path / "missing.csv", "--width", "2.65"], "does not exist"),
         (["import", store, bad_header, "--width", "2.65"], "diameter"),
         (["import", store, good, "--width", "2.65", "--length-unit", "mm"], "small_diameter"),
@@ -288,3 +291,26 @@ def test_vibrated_cli_requires_and_keeps_its_settings(tmp_path):
     proc = cli("campaign", store, "--max-trials", "10", "--min-trials", "0", "--workers", "1",
                "--json", check=0)
     assert json.loads(proc.stdout)["trials_done"] == 10
+
+
+def test_vibrated_kill_between_arrays_and_attributes_then_resume(tmp_path):
+    # the chain packings are stored per commit: a kill after the arrays but before the
+    # attributes leaves a newer row that the resume must not use
+    base = ["--n", "4", "--width", "2.65", "--protocol", "vibrated", "--small-diameter", "4",
+            "--chains", "3", "--seed", "6", "--batch-size", "2", "--max-trials", "30",
+            "--min-trials", "0", "--workers", "1", "--commit-interval", "0", "-q"]
+    ref, store = tmp_path / "ref.zarr", tmp_path / "k.zarr"
+    cli("campaign", ref, *base, check=0)
+    env = {**os.environ, "MSPACKINGS_KILL_AT": "after-arrays:3"}
+    exe = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())"]
+    killed = subprocess.run(exe + ["campaign", str(store), *base], env=env, capture_output=True,
+                            timeout=300)
+    assert killed.returncode == -9
+    cat = open_catalog(store)
+    assert cat.attrs["n_commits"] == 2 and 0 < cat.attrs["trials_done"] < 30
+    cli("campaign", store, "--workers", "1", "--max-trials", "30", "--min-trials", "0", "-q",
+        check=0)
+    a, b = open_catalog(ref), open_catalog(store)
+    assert a.attrs["trials_done"] == b.attrs["trials_done"] == 30
+    assert np.array_equal(a.trials["state"], b.trials["state"])
+    assert np.array_equal(a.states["positions"], b.states["positions"])

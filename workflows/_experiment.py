@@ -11,6 +11,7 @@ import math
 import os
 import shutil
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -78,8 +79,10 @@ def read_packings(path) -> dict:
             if missing:
                 raise ValueError(f"file {str(p)!r}: the header has no column {', '.join(missing)} "
                                  f"(it needs {', '.join(COLUMNS)})")
-            table = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2,
-                               usecols=[header.index(c) for c in COLUMNS])
+            with warnings.catch_warnings():  # an empty table is reported below, not warned
+                warnings.simplefilter("ignore", UserWarning)
+                table = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2,
+                                   usecols=[header.index(c) for c in COLUMNS])
             cols = {c: table[:, k] for k, c in enumerate(COLUMNS)}
     except ValueError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -93,6 +96,8 @@ def read_packings(path) -> dict:
     if len({v.size for v in cols.values()}) != 1:
         raise ValueError(f"file {str(p)!r}: the columns have different lengths")
     trial = cols["trial"]
+    if trial.size == 0:
+        raise ValueError(f"file {str(p)!r} has no rows")
     if not np.all(np.isfinite(trial)) or np.any(trial != np.round(trial)):
         raise ValueError(f"file {str(p)!r}: trial must be an integer in every row")
     return cols
