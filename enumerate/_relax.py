@@ -36,8 +36,43 @@ def time_step(scene: Scene, fraction: float = TIME_STEP_FRACTION) -> float:
     return fraction * 2.0 * math.pi / scene.max_frequency
 
 
+class _Protocol:
+    """What every protocol shares: the relaxation settings' checks and the plain-dict form.
+
+    Subclasses are frozen dataclasses with ``max_steps``, ``time_step`` and ``newton`` fields
+    and a class attribute ``name``.
+    """
+
+    name = ""
+
+    def _check_relaxation(self):
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) \
+                or self.max_steps < 1:
+            raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        if self.time_step is not None and (
+                isinstance(self.time_step, bool)
+                or not isinstance(self.time_step, (int, float))
+                or not 0 < self.time_step < math.inf):
+            raise ValueError(
+                f"time_step must be a positive finite number or None, got {self.time_step!r}")
+        if not isinstance(self.newton, bool):
+            raise ValueError(f"newton must be True or False, got {self.newton!r}")
+
+    def to_dict(self) -> dict:
+        """Plain dict with the protocol's ``name`` and settings."""
+        return {"name": self.name, **dataclasses.asdict(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        """Inverse of :meth:`to_dict`; settings not given take their defaults."""
+        data = dict(data)
+        if data.pop("name", cls.name) != cls.name:
+            raise ValueError(f"protocol: not a {cls.name} protocol: {data!r}")
+        return cls(**data)
+
+
 @dataclass(frozen=True)
-class Deposition:
+class Deposition(_Protocol):
     """Gravitational deposition (MODEL.md): a uniform start at rest, damped dynamics to fmax.
 
     Parameters
@@ -57,25 +92,7 @@ class Deposition:
     name = "deposition"
 
     def __post_init__(self):
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) \
-                or self.max_steps < 1:
-            raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
-        if self.time_step is not None and not (
-                isinstance(self.time_step, (int, float)) and 0 < self.time_step < math.inf):
-            raise ValueError(
-                f"time_step must be a positive finite number or None, got {self.time_step!r}")
-
-    def to_dict(self) -> dict:
-        """Plain dict with the protocol's ``name`` and settings."""
-        return {"name": self.name, **dataclasses.asdict(self)}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "Deposition":
-        """Inverse of :meth:`to_dict`; settings not given take their defaults."""
-        data = dict(data)
-        if data.pop("name", cls.name) != cls.name:
-            raise ValueError(f"protocol: not a {cls.name} protocol: {data!r}")
-        return cls(**data)
+        self._check_relaxation()
 
 
 @dataclass(frozen=True)

@@ -14,14 +14,14 @@ are dimensionless peak accelerations ``Gamma = A (2 pi f)^2 / g``; in reduced un
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ._kernels import kernels_for
-from ._relax import Relaxed, TimeStepError, Trials, _check_positions, _integrate, time_step
+from ._relax import (Relaxed, TimeStepError, Trials, _check_positions, _integrate, _Protocol,
+                     time_step)
 from ._scene import Scene
 from ._start import random_start, trial_rng
 
@@ -46,7 +46,7 @@ def _positive(name, value, *, integer=False, low=0.0, low_open=True):
 
 
 @dataclass(frozen=True)
-class Vibrated:
+class Vibrated(_Protocol):
     """The vibrated-bed protocol (see the module text); settings in physical units.
 
     Parameters
@@ -91,23 +91,7 @@ class Vibrated:
         for f in ("shake_seconds", "rest_seconds", "tap_seconds", "shake_acceleration",
                   "tap_acceleration"):
             _positive(f, getattr(self, f), low_open=False)
-        _positive("max_steps", self.max_steps, integer=True, low=1, low_open=False)
-        if self.time_step is not None:
-            _positive("time_step", self.time_step)
-        if not isinstance(self.newton, bool):
-            raise ValueError(f"newton must be True or False, got {self.newton!r}")
-
-    def to_dict(self) -> dict:
-        """Plain dict with the protocol's ``name`` and settings."""
-        return {"name": self.name, **dataclasses.asdict(self)}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "Vibrated":
-        """Inverse of :meth:`to_dict`."""
-        data = dict(data)
-        if data.pop("name", cls.name) != cls.name:
-            raise ValueError(f"protocol: not a {cls.name} protocol: {data!r}")
-        return cls(**data)
+        self._check_relaxation()
 
     def time_unit(self, scene: Scene) -> float:
         """``t0 = sqrt(gamma sigma_s / g)`` in seconds."""
