@@ -59,6 +59,8 @@ class ImportResult:
 def read_packings(path) -> dict:
     """The columns of a packing file (CSV with a header, or NPZ) as float arrays.
 
+    The dict also holds ``source``, the file's name.
+
     Raises
     ------
     ValueError
@@ -100,7 +102,7 @@ def read_packings(path) -> dict:
         raise ValueError(f"file {str(p)!r} has no rows")
     if not np.all(np.isfinite(trial)) or np.any(trial != np.round(trial)):
         raise ValueError(f"file {str(p)!r}: trial must be an integer in every row")
-    return cols
+    return {**cols, "source": p.name}
 
 
 def _check_trial(scene, xy, d, overlap_tol, diameter_tol):
@@ -149,8 +151,9 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
 
     Parameters
     ----------
-    file : str or path-like
-        CSV or NPZ with columns trial, x, y, diameter (see the module text).
+    file : str, path-like or dict
+        CSV or NPZ with columns trial, x, y, diameter (see the module text), or the dict of
+        columns :func:`read_packings` returned for it.
     store : str or path-like
         A new store directory (an existing store is refused, never changed).
     scene : Scene
@@ -187,7 +190,8 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
     path = _check_path(store)
     if path.exists() and any(path.iterdir()):
         raise StoreError(f"store {str(path)!r} exists; import builds a new store")
-    cols = read_packings(file)
+    cols = file if isinstance(file, dict) else read_packings(file)
+    source = cols.get("source")
     t_start = time.perf_counter()
     unit = small_diameter if length_unit == "mm" else 1.0
     xy = np.stack([cols["x"], cols["y"]], axis=1) / unit
@@ -198,7 +202,8 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
 
     state = np.full(labels.size, UNUSABLE, dtype=np.int32)
     dist = np.full(labels.size, np.nan)
-    firsts, heights, first_trial = [], [], []
+    firsts, first_trial = [], []
+    heights = np.empty((0, scene.n))  # sorted heights of each microstate's first packing
     skipped = {r: [] for r in REASONS}
     none = np.zeros(scene.n, dtype=bool)
     for t, rows in enumerate(rows_of):
@@ -210,8 +215,7 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
         h = _sorted_heights(scene, pos)
         found = -1
         if firsts:
-            near = np.flatnonzero(np.sqrt(((np.array(heights) - h) ** 2).sum(axis=1))
-                                  < same_microstate)
+            near = np.flatnonzero(np.sqrt(((heights - h) ** 2).sum(axis=1)) < same_microstate)
             for s in near:
                 dr = distance(scene, firsts[s], pos, rattlers_a=none, rattlers_b=none,
                               mirror=mirror)
@@ -221,7 +225,7 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
         if found < 0:
             found = len(firsts)
             firsts.append(pos)
-            heights.append(h)
+            heights = np.vstack([heights, h])
             first_trial.append(t)
             dist[t] = 0.0
         state[t] = found
@@ -232,7 +236,7 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
     kept = int((state >= 0).sum())
     attrs = {
         "scene": scene.to_dict(),
-        "protocol": {"name": "measured", "source": os.path.basename(str(file)),
+        "protocol": {"name": "measured", "source": source,
                      "length_unit": length_unit, "small_diameter": small_diameter,
                      "overlap_tolerance": overlap_tolerance,
                      "diameter_tolerance": diameter_tolerance},

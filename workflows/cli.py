@@ -401,14 +401,14 @@ def cmd_import(args) -> int:
     if os.path.exists(args.store) and not os.path.isdir(args.store):
         raise UsageError(f"store {args.store!r} is a file, not a store directory")
     try:
+        columns = read_packings(args.file)  # read once: for the usual disk count and the import
         n = args.n
         if n is None:
-            trial = read_packings(args.file)["trial"]
-            counts = np.unique(trial, return_counts=True)[1]
-            n = int(np.bincount(counts).argmax()) if counts.size else 0
+            counts = np.unique(columns["trial"], return_counts=True)[1]
+            n = int(np.bincount(counts).argmax())
         scene = Scene(n=n, width=args.width, **{k: getattr(args, k) for k in ("ratio", "gamma", "fmax")
                                                  if getattr(args, k) is not None})
-        result = import_measured(args.file, args.store, scene, length_unit=args.length_unit,
+        result = import_measured(columns, args.store, scene, length_unit=args.length_unit,
                                  small_diameter=args.small_diameter,
                                  same_microstate=args.same_microstate, mirror=not args.no_mirror,
                                  overlap_tolerance=args.overlap_tolerance,
