@@ -314,3 +314,14 @@ def test_vibrated_kill_between_arrays_and_attributes_then_resume(tmp_path):
     assert a.attrs["trials_done"] == b.attrs["trials_done"] == 30
     assert np.array_equal(a.trials["state"], b.trials["state"])
     assert np.array_equal(a.states["positions"], b.states["positions"])
+
+
+def test_compare_sampling_level_matches_two_independent_campaigns(simulated, tmp_path):
+    # two campaigns of one scene and protocol differ by sampling alone: their rms must be of
+    # the size compare's estimate from the halves of each catalog predicts
+    other = tmp_path / "other.zarr"
+    run_campaign(SCENE, other, seed=11, workers=1, batch_size=64, max_trials=1500, min_trials=0)
+    from mspackings.workflows.report import compare
+    result = compare(other, simulated)
+    assert result["k_star"] >= result["states_a"] - 2
+    assert result["rms_sampling"] / 3 < result["rms"] < 3 * result["rms_sampling"]

@@ -388,7 +388,8 @@ def cmd_compare(args) -> int:
     except StoreError as exc:
         raise UsageError(str(exc)) from None
     print(f"k* = {result['k_star']} of {result['states_a']} states of A matched in B "
-          f"({result['states_b']} states); rms = {result['rms']:.4g}; unmatched not MS in B: "
+          f"({result['states_b']} states); rms = {result['rms']:.4g} (sampling alone: about "
+          f"{result['rms_sampling']:.2g}); unmatched not MS in B: "
           f"{result['unmatched_not_ms_in_b']} of {len(result['unmatched'])}")
     return 0
 

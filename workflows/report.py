@@ -336,6 +336,26 @@ def _same_system(sa: dict, sb: dict):
     return a, b
 
 
+def _half_difference(cat, states) -> np.ndarray:
+    """P in one half of a catalog's trials minus P in the other, for ``states``.
+
+    The halves are independent samples: even and odd trials, or for the vibrated protocol the
+    first and the second half of its chains (the cycles of one chain are correlated).
+    """
+    log = cat.trials["state"]
+    t = np.arange(log.size)
+    protocol = cat.attrs["protocol"]
+    chains = protocol.get("chains", 1) if protocol.get("name") == "vibrated" else 0
+    first = (t % chains < chains // 2) if chains >= 2 else (t < log.size // 2) if chains \
+        else (t % 2 == 0)
+    out = []
+    for half in (first, ~first):
+        part = log[half]
+        ms = max(1, int((part >= 0).sum()))
+        out.append(np.bincount(part[part >= 0], minlength=cat.attrs["n_states"])[states] / ms)
+    return out[0] - out[1]
+
+
 def compare(store_a, store_b, out=None) -> dict:
     """MODEL.md's figure 3: states of A against those of B (the experiment against the simulation)."""
     ca, cb = open_catalog(store_a), open_catalog(store_b)
@@ -366,6 +386,12 @@ def compare(store_a, store_b, out=None) -> dict:
     p_a = pa[matched_a] if matched_a.size else np.zeros(0)
     p_b = pb[[match[i] for i in matched_a]] if matched_a.size else np.zeros(0)
     rms = float(np.sqrt(np.mean((p_a - p_b) ** 2)) / pb.max()) if matched_a.size else math.nan
+    # the rms that sampling alone leaves: from the difference of two independent halves of each
+    # catalog, var(P_half1 - P_half2) = 4 var(P), so var(P_A - P_B) ~ (h_A^2 + h_B^2) / 4
+    h_a = _half_difference(ca, matched_a)
+    h_b = _half_difference(cb, np.array([match[i] for i in matched_a], dtype=int))
+    rms_sampling = (float(0.5 * np.sqrt(np.mean(h_a ** 2) + np.mean(h_b ** 2)) / pb.max())
+                    if matched_a.size else math.nan)
     unmatched = [i for i in range(na) if i not in match]
     not_ms = 0
     for i in unmatched:
@@ -382,6 +408,7 @@ def compare(store_a, store_b, out=None) -> dict:
               "k_star": len(match), "matched": {str(k): v for k, v in match.items()},
               "delta_r_nearest": d_n[order].tolist(), "delta_r_next": d_nn[order].tolist(),
               "order": order.tolist(), "p_a": p_a.tolist(), "p_b": p_b.tolist(), "rms": rms,
+              "rms_sampling": rms_sampling,
               "unmatched": unmatched, "unmatched_not_ms_in_b": not_ms,
               "unmatched_not_ms_fraction": not_ms / len(unmatched) if unmatched else math.nan}
     if out is not None:
