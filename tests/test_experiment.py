@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 
+import naive
 import numpy as np
 import pytest
 
@@ -57,13 +58,19 @@ def _floor_energy_balance(dt):
     pos = random_start(scene, trial_rng(3, 1))
     pos[:, 1] -= pos[:, 1].min() - 0.5  # the lowest disk touches the floor
     vel = np.zeros_like(pos)
-    e0 = k.potential_energy(pos, scene.diameters, scene.masses, scene.width, scene.gravity,
-                            scene.wall_energy)
-    amp, omega = 0.05, 0.6
+    d, m = scene.diameters, scene.masses
+    e0 = naive.energy(pos, d, m, scene.width, scene.gravity)  # independent of the kernels
+    amp, omega, phase = 0.05, 0.6, 0.3
     steps = int(round(60.0 / dt))
-    work, e1 = k.vibrate(pos, vel, scene.diameters, scene.masses, scene.width, scene.gravity,
-                         scene.wall_energy, 0.0, dt, steps, amp, omega, 0.3)
-    return e1 - e0, work
+    work, e1 = k.vibrate(pos, vel, d, m, scene.width, scene.gravity, scene.wall_energy, 0.0, dt,
+                         steps, amp, omega, phase)
+    # the floor at y_f is the plain model with every disk lowered by y_f, plus m g y_f each
+    y_f = amp * (math.sin(omega * steps * dt + phase) - math.sin(phase))
+    shifted = pos - [0.0, y_f]
+    e1_ref = (naive.energy(shifted, d, m, scene.width, scene.gravity) + y_f * scene.gravity * m.sum()
+              + 0.5 * float(np.sum(m[:, None] * vel ** 2)))
+    assert e1 == pytest.approx(e1_ref, rel=1e-12, abs=1e-15)
+    return e1_ref - e0, work
 
 
 def test_vibrated_floor_is_the_only_energy_source():
