@@ -332,3 +332,15 @@ def test_compare_sampling_level_matches_two_independent_campaigns(simulated, tmp
     result = compare(other, simulated)
     assert result["k_star"] >= result["states_a"] - 2
     assert result["rms_sampling"] / 3 < result["rms"] < 3 * result["rms_sampling"]
+
+
+def test_vibrated_benchmark_runs_and_reports_each_table():
+    import io
+
+    from mspackings.workflows import bench
+    out = io.StringIO()
+    bench.vibrated(cycles=11, out=out)
+    text = out.getvalue()
+    for needle in ("[cost]", "N=4: vibrated", "N=7: vibrated", "TV between the two time steps",
+                   "lag  10:", "independent:"):
+        assert needle in text, text

@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m mspackings.workflows.bench deposit|scaling [--trials T]``.
+"""Benchmarks: ``python -m mspackings.workflows.bench deposit|scaling|vibrated [--trials T]``.
 
 ``deposit``: for N = 7, width 4.25314, gamma 1.85e-3, fmax 1e-14, side by side in one process,
 trials per second of the engine and of the plain baseline (:mod:`._baseline`), their ratio, the
@@ -7,6 +7,10 @@ classifying a trial, and tables of error against run time (time step; force thre
 
 ``scaling``: trials per second of a campaign on 1 and on 2 local workers (N = 7), and the share
 of wall time the client spends merging and committing.
+
+``vibrated``: the vibrated-bed protocol (N = 4 and 7): ms per cycle against ms per deposition
+trial, the time step's effect on the state distribution (``--trials``: cycles per chain), and the
+correlation of the states along a chain.
 
 Timings are medians over interleaved chunks (the machines are shared and noisy); ratios are
 what to quote.
@@ -26,7 +30,8 @@ import time
 
 import numpy as np
 
-from mspackings.enumerate import Deposition, Scene, random_start, run_trials, time_step, trial_rng
+from mspackings.enumerate import (Deposition, Scene, Vibrated, random_start, run_trials,
+                                  run_vibrated, time_step, trial_rng)
 from mspackings.enumerate._relax import _integrate
 from mspackings.graphs import contacts_key
 from mspackings.stability import SpectrumIndex, analyze
@@ -136,14 +141,7 @@ def deposit(trials: int = 1000, out=sys.stdout):
         t = time.perf_counter()
         res = run_trials(small, 77, range(m), Deposition(time_step=dt))
         ms = 1e3 * (time.perf_counter() - t) / m
-        counts: dict[int, int] = {}
-        for p in res.positions[res.converged]:
-            a = analyze(small, p)
-            if a.stable:
-                k = index.find(a.eigenvalues)
-                k = index.add(a.eigenvalues) if k < 0 else k
-                counts[k] = counts.get(k, 0) + 1
-        dists[dt] = (counts, ms, res.converged.mean())
+        dists[dt] = (_counts(_state_ids(small, res, index)), ms, res.converged.mean())
     ref_counts = dists[0.025][0]
     rng = np.random.default_rng(0)
     for dt, (counts, ms, conv) in dists.items():
@@ -151,6 +149,77 @@ def deposit(trials: int = 1000, out=sys.stdout):
         null = np.median([_tv(_resample(rng, ref_counts), _resample(rng, ref_counts)) for _ in range(200)])
         say(f"  dt={dt:6.3f}  TV={tv:.3f}  (same-distribution level {null:.3f})  "
             f"{ms:.3f} ms/trial  converged {conv:.4f}  states {len(counts)}")
+
+
+def _state_ids(scene, trials, index) -> np.ndarray:
+    """State of each trial by spectrum in a shared index (-1: not converged or not MS)."""
+    out = np.full(trials.trial.size, -1)
+    for row in np.flatnonzero(trials.converged):
+        a = analyze(scene, trials.positions[row])
+        if a.stable:
+            k = index.find(a.eigenvalues)
+            out[row] = index.add(a.eigenvalues) if k < 0 else k
+    return out
+
+
+def _counts(ids) -> dict:
+    keys, counts = np.unique(ids[ids >= 0], return_counts=True)
+    return dict(zip(keys.tolist(), counts.tolist()))
+
+
+def vibrated(cycles: int = 300, out=sys.stdout):
+    """The vibrated-bed protocol against deposition: cost, time step, chain correlation."""
+    say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
+    say(f"machine: {machine()}")
+    protocol = Vibrated(small_diameter=4.0)
+    k = protocol.chains
+    say(f"protocol: {protocol.to_dict()}")
+    say("\n[cost] ms per trial, medians of 5 interleaved chunks of "
+        f"{2 * k} trials (a vibrated trial is one cycle)")
+    for scene in (Scene(n=4, width=2.65), SCENE):
+        run_vibrated(scene, 0, 1, protocol)  # compile
+        run_trials(scene, 0, range(2))
+        vib, dep = [], []
+        for chunk in range(5):
+            t = time.perf_counter()
+            run_vibrated(scene, chunk + 1, 2, protocol)
+            vib.append(1e3 * (time.perf_counter() - t) / (2 * k))
+            t = time.perf_counter()
+            run_trials(scene, chunk + 1, range(2 * k))
+            dep.append(1e3 * (time.perf_counter() - t) / (2 * k))
+        v, d = statistics.median(vib), statistics.median(dep)
+        steps = sum(stage[3] for stage in protocol.stages(scene))
+        say(f"  N={scene.n}: vibrated {v:.2f} ms ({steps} vibration steps a cycle), "
+            f"deposition {d:.2f} ms; ratio {v / d:.2f}")
+
+    small = Scene(n=4, width=2.65)
+    say(f"\n[error vs run time: time step] N=4 width 2.65, {k} chains x {cycles} cycles each; "
+        f"total variation distance of the state distribution between the two time steps, and "
+        f"between the two halves of the chains of one run (half the sample: an upper level)")
+    index = SpectrumIndex()
+    ids = {}
+    for dt in (time_step(small), time_step(small) / 2):
+        t = time.perf_counter()
+        trials = run_vibrated(small, 5, cycles, Vibrated(small_diameter=4.0, time_step=dt))
+        seconds = time.perf_counter() - t
+        ids[dt] = _state_ids(small, trials, index)
+        chain = trials.trial % k
+        halves = _tv(_counts(ids[dt][chain < k // 2]), _counts(ids[dt][chain >= k // 2]))
+        say(f"  dt={dt:.4f}  {1e3 * seconds / trials.trial.size:.2f} ms/trial  "
+            f"states {len(_counts(ids[dt]))}  TV between chain halves {halves:.3f}")
+    a, b = ids.values()
+    say(f"  TV between the two time steps: {_tv(_counts(a), _counts(b)):.3f}")
+
+    say("\n[chain correlation] chance that cycles j and j + lag of one chain give the same "
+        "state (dt as above, the first run), against independent trials (sum of P^2)")
+    chains = a.reshape(cycles, k)  # trial j K + c is row j, column c
+    p = np.array(list(_counts(a).values()), dtype=float)
+    p /= p.sum()
+    for lag in (1, 2, 5, 10):
+        if lag < cycles:
+            same = np.mean((chains[lag:] == chains[:-lag]) & (chains[lag:] >= 0))
+            say(f"  lag {lag:3d}: {same:.3f}")
+    say(f"  independent: {np.sum(p ** 2):.3f}")
 
 
 def _tv(a: dict, b: dict) -> float:
@@ -219,11 +288,13 @@ def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
-    parser.add_argument("what", choices=["deposit", "scaling"])
+    parser.add_argument("what", choices=["deposit", "scaling", "vibrated"])
     parser.add_argument("--trials", type=int, default=None)
     args = parser.parse_args(argv)
     if args.what == "deposit":
         deposit(args.trials or 1000)
+    elif args.what == "vibrated":
+        vibrated(args.trials or 300)
     else:
         scaling(args.trials or 6000)
     return 0

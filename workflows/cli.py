@@ -144,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--seed", type=_int, default=0)
 
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
-    b.add_argument("what", choices=["deposit", "scaling"])
+    b.add_argument("what", choices=["deposit", "scaling", "vibrated"])
     b.add_argument("--trials", type=_int, default=None)
     return parser
 
