@@ -6,6 +6,7 @@ reproducible batches of trials (:func:`run_trials`); the vibrated-bed protocol
 (:class:`Vibrated`, :func:`run_chain`).
 """
 
+from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, zero_tolerance
 from ._relax import (TIME_STEP_FRACTION, Deposition, Relaxed, TimeStepError, Trials, minimize,
                      relax, run_trials, time_step)
 from ._scene import START_COVERAGE, Scene, fmax_floor
@@ -17,5 +18,6 @@ __all__ = [
     "random_start", "acceptance_rate", "trial_rng", "StartError",
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
+    "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
     "Vibrated", "vibrate_cycle", "run_chain", "run_vibrated", "STANDARD_GRAVITY",
 ]

@@ -21,6 +21,10 @@ import numpy as np
 from ._jit import jit
 
 CONVERGED, BUDGET, BLOWUP = 0, 1, 2
+#: Zero tolerance lambda_0 = max(ZERO_TOLERANCE_GAMMA gamma, ZERO_TOLERANCE_EPS eps_mach lambda_max).
+ZERO_TOLERANCE_GAMMA = 1e-3
+ZERO_TOLERANCE_EPS = 1e3
+EPS = float(np.finfo(np.float64).eps)
 #: Steps between two energy checks of the integrator (blow-up detection).
 ENERGY_CHECK_EVERY = 1024
 
@@ -240,11 +244,89 @@ def _contact_list(pos, diam, width, eps_w, min_force, walls, gravity, damping):
 
 
 @jit
+def zero_tolerance(gamma, lambda_max):
+    """MODEL.md's zero tolerance lambda_0 = max(1e-3 gamma, 1e3 eps_mach lambda_max).
+
+    Never the spectral tolerance 1e-6, which exceeds 2 gamma for gamma < 5e-7.
+    """
+    return max(ZERO_TOLERANCE_GAMMA * gamma, ZERO_TOLERANCE_EPS * EPS * lambda_max)
+
+
+@jit
+def _mass_weighted_hessian(pos, diam, mass, width, eps_w, walls, gravity, damping):
+    """D = M^(-1/2) H M^(-1/2) (2n, 2n) over all overlaps (the network Newton works on)."""
+    n = pos.shape[0]
+    hess = np.empty((2 * n, 2 * n))
+    keep = np.ones(n, dtype=np.bool_)
+    _hessian(pos, diam, width, eps_w, 0.0, keep, hess, walls, gravity, damping)
+    for a in range(2 * n):
+        for c in range(2 * n):
+            hess[a, c] /= math.sqrt(mass[a // 2] * mass[c // 2])
+    return hess
+
+
+@jit
+def _smallest_margin(pos, diam, width, walls, gravity, damping):
+    """Smallest |gap| or overlap over all pairs and walls: how far the network is from a change."""
+    n = pos.shape[0]
+    margin = np.inf
+    for i in range(n):
+        ai = 0.5 * diam[i]
+        for j in range(i + 1, n):
+            r = math.sqrt((pos[i, 0] - pos[j, 0]) ** 2 + (pos[i, 1] - pos[j, 1]) ** 2)
+            margin = min(margin, abs(r - ai - 0.5 * diam[j]))
+        if walls:
+            margin = min(margin, abs(pos[i, 0] - ai), abs(width - pos[i, 0] - ai),
+                         abs(pos[i, 1] - ai))
+    return margin
+
+
+@jit
+def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, walls, gravity, damping):
+    """Whether damped dynamics from (pos, vel) must end at the minimum ``target`` (Newton's).
+
+    In the harmonic basin of ``target`` (mass-weighted Hessian D, eigenpairs lambda_k, v_k) the
+    motion's energy in the stiff modes, ``E = sum_k (c_k^2 + lambda_k p_k^2) / 2`` with
+    ``c_k, p_k`` the mass-weighted velocity and displacement along v_k, only decays, so the
+    mass-weighted excursion stays below ``sqrt(2 E / lambda_min)``, and no gap or overlap
+    changes by more than ``2 sqrt(E / (lambda_min m_min))``. When that is below the smallest
+    gap or overlap at ``target`` the contact network cannot change on the way, and the dynamics
+    can only settle at ``target``. Modes within the zero tolerance (a rattler sliding on the
+    floor) are left out: their motion moves no force, as in the plain stopping rule.
+    """
+    n = pos.shape[0]
+    lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, diam, mass, width, eps_w,
+                                                     walls, gravity, damping))
+    lam0 = zero_tolerance(g, max(abs(lam[0]), abs(lam[-1])))
+    energy = 0.0
+    lowest = np.inf
+    for k in range(2 * n):
+        if lam[k] <= lam0:
+            continue
+        c = 0.0
+        p = 0.0
+        for a in range(2 * n):
+            w = math.sqrt(mass[a // 2])
+            c += vec[a, k] * w * vel[a // 2, a % 2]
+            p += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
+        energy += 0.5 * (c * c + lam[k] * p * p)
+        lowest = min(lowest, lam[k])
+    if energy == 0.0:
+        return True
+    return 2.0 * math.sqrt(energy / (lowest * mass.min())) < _smallest_margin(target, diam, width,
+                                                               walls, gravity, damping)
+
+
+@jit
 def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, damping):
     """Newton's method on the current contact network; True and ``pos`` updated on success.
 
     Success means every net force is below ``fmax`` while the set of overlapping pairs and
-    wall contacts never changed; otherwise ``pos`` is left as it was.
+    wall contacts never changed, *and* the point is a minimum: no eigenvalue of the
+    mass-weighted Hessian there is below minus the zero tolerance. Newton's method converges to
+    any stationary point of the network's energy; damped dynamics that lingers near an unstable
+    balance (a saddle between a state and its mirror image) would otherwise be stopped on the
+    saddle, where plain dynamics rolls off into a state. On failure ``pos`` is left as it was.
     """
     n = pos.shape[0]
     x = pos.copy()
@@ -270,6 +352,10 @@ def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, da
             return False
         worst = _conservative_forces(x, diam, mass, width, g, eps_w, fc, walls, gravity, damping)
         if worst < fmax * fmax:
+            lam = np.linalg.eigvalsh(_mass_weighted_hessian(x, diam, mass, width, eps_w,
+                                                            walls, gravity, damping))
+            if lam[0] < -zero_tolerance(g, max(abs(lam[0]), abs(lam[-1]))):
+                return False
             pos[:, :] = x
             return True
     return False
@@ -283,6 +369,10 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
     ``pos`` and ``vel`` are updated in place. Once the largest force is below
     ``newton_force`` (and at most every ``newton_every`` steps) Newton's method on the
     current contact network is tried; the trajectory up to that point is the plain one.
+    Its result x* is taken only if it is a minimum (see :func:`_newton`) and the motion left
+    is too small to change the contact network before it dies out (:func:`_settles_at`), so
+    that plain dynamics could only end at x* too. Otherwise the dynamics goes on from where
+    it was, unchanged.
     Returns (status, steps, max |F|^2): status CONVERGED, BUDGET or BLOWUP.
     """
     n = pos.shape[0]
@@ -310,8 +400,12 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
             return CONVERGED, step, worst
         if worst < newton_force * newton_force and step - last_try >= newton_every:
             last_try = step
-            if _newton(pos, diam, mass, width, g, eps_w, fmax, newton_iter,
-                       walls, gravity, damping):
+            trial = pos.copy()
+            if _newton(trial, diam, mass, width, g, eps_w, fmax, newton_iter,
+                       walls, gravity, damping) and \
+                    _settles_at(pos, vel, trial, diam, mass, width, g, eps_w,
+                                walls, gravity, damping):
+                pos[:, :] = trial
                 vel[:, :] = 0.0
                 worst = _conservative_forces(pos, diam, mass, width, g, eps_w, fc,
                                              walls, gravity, damping)

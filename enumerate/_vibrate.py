@@ -97,13 +97,21 @@ class Vibrated(_Protocol):
         """``t0 = sqrt(gamma sigma_s / g)`` in seconds."""
         return math.sqrt(scene.gamma * self.small_diameter * 1e-3 / STANDARD_GRAVITY)
 
-    def stages(self, scene: Scene) -> list[tuple[str, float, float, int]]:
-        """The floor motion of one cycle in reduced units: (name, amplitude, omega, steps).
+    def stages(self, scene: Scene) -> list[tuple[str, float, float, int, float]]:
+        """The floor motion of one cycle in reduced units: (name, amplitude, omega, steps, dt).
+
+        A moving stage lasts a whole number of floor periods (its seconds times its frequency,
+        rounded to the nearest whole number, at least one) and takes its own time step, the
+        largest not above the protocol's that divides that duration into whole steps. The floor
+        ``y_f = A (sin(omega t + phi) - sin phi)`` then ends every stage where the next one
+        starts, at y_f = 0: a stage cut at a step count of its own would leave the floor up to
+        ``2 A`` away and the next stage would move it back in one step.
 
         Raises
         ------
         ValueError
-            If the scene has no walls or gravity, or a cycle would exceed MAX_CYCLE_STEPS.
+            If the scene has no walls or gravity, a moving stage is shorter than one period,
+            or a cycle would exceed MAX_CYCLE_STEPS.
         """
         if not (scene.has_walls and scene.has_gravity):
             raise ValueError("protocol: the vibrated protocol needs a walled scene with gravity")
@@ -116,7 +124,17 @@ class Vibrated(_Protocol):
                 ("tap", self.tap_frequency, self.tap_seconds, self.tap_acceleration)):
             omega = 2.0 * math.pi * f * t0
             amplitude = accel * scene.gamma / omega ** 2
-            out.append((name, amplitude, omega, int(round(seconds / t0 / dt))))
+            if amplitude == 0.0 or seconds == 0.0:
+                out.append((name, 0.0, omega, int(round(seconds / t0 / dt)), dt))
+                continue
+            periods = round(seconds * f)
+            if periods < 1:
+                raise ValueError(
+                    f"{name}_seconds: {seconds:g} s at {f:g} Hz is less than one period; a moving "
+                    f"stage lasts a whole number of periods (at least {1 / f:g} s)")
+            duration = periods * 2.0 * math.pi / omega
+            steps = math.ceil(duration / dt * (1.0 - 1e-12))
+            out.append((name, amplitude, omega, steps, duration / steps))
         total = sum(s[3] for s in out)
         if total > MAX_CYCLE_STEPS:
             raise ValueError(
@@ -156,12 +174,13 @@ def vibrate_cycle(scene: Scene, positions, protocol: Vibrated, rng: np.random.Ge
     diam, mass = scene.diameters, scene.masses
     phases = rng.uniform(0.0, 2.0 * math.pi, size=2)
     moving = iter(phases)
-    for name, amplitude, omega, steps in protocol.stages(scene):
+    for name, amplitude, omega, steps, stage_dt in protocol.stages(scene):
         phase = next(moving) if amplitude > 0 else 0.0
         before = (k.potential_energy(pos, diam, mass, scene.width, scene.gravity, scene.wall_energy)
                   + 0.5 * float(np.sum(mass[:, None] * vel * vel)))
         work, after = k.vibrate(pos, vel, diam, mass, scene.width, scene.gravity,
-                                scene.wall_energy, scene.damping, dt, steps, amplitude, omega, phase)
+                                scene.wall_energy, scene.damping, stage_dt, steps, amplitude,
+                                omega, phase)
         if not (np.all(np.isfinite(pos)) and math.isfinite(after)):
             raise TimeStepError(f"time_step: the {name} stage blew up; dt = {dt:.3g} is too large")
         if energy_log is not None:

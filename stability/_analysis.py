@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import Scene
+from mspackings.enumerate import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, zero_tolerance
 from mspackings.enumerate._kernels import kernels_for
 
 __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance",
@@ -14,14 +14,10 @@ __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "ze
 
 #: A disk with fewer than three contacts is a rattler when its weight in the zero modes exceeds this.
 RATTLER_WEIGHT = 1e-3
-#: Zero tolerance lambda_0 = max(ZERO_TOLERANCE_GAMMA gamma, ZERO_TOLERANCE_EPS eps_mach lambda_max).
-ZERO_TOLERANCE_GAMMA = 1e-3
-ZERO_TOLERANCE_EPS = 1e3
 #: A packing is force-balanced when every net force is below FORCE_SLACK * fmax.
 FORCE_SLACK = 1.0
 
 WALLS = ("left", "right", "bottom")
-_EPS = float(np.finfo(float).eps)
 
 NOT_BALANCED = "not force-balanced"
 NEGATIVE = "negative eigenvalue"
@@ -95,11 +91,6 @@ def contacts(scene: Scene, positions, *, contact_force: float | None = None):
     pairs, pair_force, walls, wall_force = kernels_for(scene).contact_list(
         pos, scene.diameters, scene.width, scene.wall_energy, _contact_force(scene, contact_force))
     return pairs, walls, pair_force, wall_force
-
-
-def zero_tolerance(gamma: float, lambda_max: float) -> float:
-    """MODEL.md's lambda_0 = max(1e-3 gamma, 1e3 eps_mach lambda_max)."""
-    return max(ZERO_TOLERANCE_GAMMA * gamma, ZERO_TOLERANCE_EPS * _EPS * lambda_max)
 
 
 @dataclass(frozen=True)

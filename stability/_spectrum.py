@@ -56,6 +56,10 @@ class SpectrumIndex:
     1
     >>> index.find([0.7 + 1e-8, 1.0]), index.find([0.6, 1.0])
     (1, -1)
+    >>> index.add([0.7, 1.0 + 1e-7])
+    2
+    >>> index.matches([0.7, 1.0])
+    [1, 2]
     """
 
     def __init__(self, tol: float = SPECTRUM_TOLERANCE):
@@ -80,17 +84,23 @@ class SpectrumIndex:
 
     def find(self, spectrum) -> int:
         """The lowest-numbered state whose spectrum matches, or -1."""
+        found = self.matches(spectrum)
+        return found[0] if found else -1
+
+    def matches(self, spectrum) -> list[int]:
+        """Every state whose spectrum matches, lowest-numbered first.
+
+        A packing and its mirror image have one spectrum, so a caller that keeps mirror images
+        apart tells the matches apart by another view (Delta R without the mirror).
+        """
         lam = np.sort(_as_spectrum(spectrum))
         bucket = self._buckets.get(lam.size)
         if bucket is None:
-            return -1
+            return []
         keys, ids = bucket
         key = float(lam.sum())
         width = lam.size * self.tol
         lo = bisect.bisect_left(keys, key - width)
         hi = bisect.bisect_right(keys, key + width)
-        best = -1
-        for state in ids[lo:hi]:
-            if (best < 0 or state < best) and np.all(np.abs(self._spectra[state] - lam) < self.tol):
-                best = state
-        return best
+        return sorted(state for state in ids[lo:hi]
+                      if np.all(np.abs(self._spectra[state] - lam) < self.tol))

@@ -238,7 +238,13 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(tmp_path, env, referen
     other.mkdir()
     (other / "zarr.json").write_text(json.dumps({"zarr_format": 3, "node_type": "group",
                                                   "attributes": {"format": "something/9"}}))
+    damaged = tmp_path / "damaged"
+    shutil.copytree(path, damaged)
+    shutil.rmtree(damaged / "states")
     cases = [
+        (["states", str(damaged)], "damaged catalog: it has no 'states' group"),
+        (["campaign", str(damaged)], "damaged catalog: it has no 'states' group"),
+        (["export", str(path), str(tmp_path / "no-such-dir" / "x.csv")], "does not exist"),
         (["campaign", str(tmp_path / "a"), "--n", "-3"], "n must be an integer >= 1"),
         (["campaign", str(tmp_path / "a"), "--width", "0.5"], "width must be"),
         (["campaign", str(tmp_path / "a"), "--gamma", "nan"], "gamma must be"),
@@ -315,3 +321,60 @@ def test_a_commit_writes_the_root_attributes_once_and_last(tmp_path, monkeypatch
     assert written.count("zarr.json") == 1 and written[-1] == "zarr.json"
     assert any(w.startswith("trials/state/") for w in written)
     assert open_catalog(tmp_path / "s").attrs["trials_done"] == 20
+
+
+def _naive_spectral_states(scene, seed, trials):
+    """States by MODEL.md's spectral rule, written plainly: each MS trial joins the
+    lowest-numbered state whose first spectrum has its length and every eigenvalue within 1e-6."""
+    from mspackings.enumerate import Deposition
+    from mspackings.workflows._batch import run_batch
+    batch = run_batch(scene.to_dict(), Deposition().to_dict(), seed, 0, trials)
+    firsts, out = [], []
+    for row in range(trials):
+        if not batch.converged[row]:
+            out.append(-2)
+            continue
+        if not batch.stable[row]:
+            out.append(-1)
+            continue
+        lam = batch.eigenvalues[row][~np.isnan(batch.eigenvalues[row])]
+        match = [k for k, f in enumerate(firsts)
+                 if f.size == lam.size and np.all(np.abs(f - lam) < 1e-6)]
+        if not match:
+            firsts.append(lam)
+            match = [len(firsts) - 1]
+        out.append(match[0])
+    return np.array(out)
+
+
+def test_no_mirror_keeps_mirror_images_apart_and_mirror_on_is_the_spectral_rule(
+        reference, tmp_path, client):
+    from mspackings.graphs import distance
+    path, result = reference
+    on = open_catalog(path)
+    t = on.attrs["trials_done"]
+    np.testing.assert_array_equal(on.trials["state"], _naive_spectral_states(SCENE, SEED, t))
+    run_campaign(SCENE, tmp_path / "off", seed=SEED, client=client, mirror=False,
+                 min_trials=t, max_trials=t, saturation_factor=1e9)
+    off = open_catalog(tmp_path / "off")
+    assert off.attrs["identity"]["mirror"] is False and off.attrs["trials_done"] == t
+    assert off.attrs["identity_disagreements"]["count"] == 0
+    assert off.attrs["spread_violations"]["count"] == 0
+    s_on, s_off = on.trials["state"], off.trials["state"]
+    np.testing.assert_array_equal(s_on < 0, s_off < 0)  # the same trials, the same outcomes
+    parent = {}  # each state without the mirror lies inside one state with it
+    for a, b in zip(s_off[s_off >= 0], s_on[s_on >= 0]):
+        assert parent.setdefault(int(a), int(b)) == b
+    children = {}
+    for a, b in parent.items():
+        children.setdefault(b, []).append(a)
+    assert max(len(c) for c in children.values()) <= 2
+    pairs = [c for c in children.values() if len(c) == 2]
+    assert pairs, "the test needs a scene with an asymmetric state"
+    st = off.states
+    for a, b in pairs:  # the two halves of a split state are mirror images of each other
+        args = dict(rattlers_a=st["rattlers"][a], rattlers_b=st["rattlers"][b])
+        assert distance(SCENE, st["positions"][a], st["positions"][b], mirror=True, **args) < 1e-6
+        assert distance(SCENE, st["positions"][a], st["positions"][b], mirror=False, **args) > 0.01
+        assert st["graph_key"][a] != st["graph_key"][b]
+    assert off.attrs["n_states"] == on.attrs["n_states"] + len(pairs)

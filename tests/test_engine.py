@@ -284,3 +284,75 @@ def test_time_step_follows_the_stiffest_contact():
     assert scene.max_frequency == pytest.approx(math.sqrt(8.0))
     assert time_step(scene) == pytest.approx(2 * math.pi / math.sqrt(8) / 20)
     assert time_step(scene.with_gamma(1e-6)) == time_step(scene)
+
+
+# --- the Newton finish never stops on a saddle (correctness issue) --------------------------
+def _balanced_column(scene):
+    """Two equal disks stacked on the floor, exactly in force balance (analytic).
+
+    The floor carries both weights, ``2 g = eps_w (1 - h / a) / a``; the pair carries the top
+    one, ``g = (1 - r / s) / s``. The top disk balanced on the bottom one is a saddle: the pair's
+    stress term gives it a negative lateral stiffness.
+    """
+    g, a = scene.gravity, 0.5
+    h = a * (1.0 - 2.0 * g * a / scene.wall_energy)
+    r = 1.0 - g
+    x = 0.5 * scene.width
+    return np.array([[x, h], [x, h + r]])
+
+
+def test_newton_refuses_a_balanced_saddle():
+    from mspackings.stability import dynamical_matrix
+    scene = Scene(n=2, width=3.0, ratio=1.0)
+    k = kernels(True, True, True)
+    d, m = scene.diameters, scene.masses
+    column = _balanced_column(scene)
+    fc = np.empty_like(column)
+    assert math.sqrt(k.conservative_forces(column, d, m, 3.0, scene.gravity, 2.0, fc)) < 1e-15
+    assert np.linalg.eigvalsh(dynamical_matrix(scene, column))[0] < -1e-4  # a saddle
+    near = column + [[0.0, 0.0], [1e-5, 0.0]]  # Newton from here converges onto the column
+    trial = near.copy()
+    assert not k.newton(trial, d, m, 3.0, scene.gravity, 2.0, scene.fmax, 36)
+    np.testing.assert_array_equal(trial, near)  # refused: left as it was
+
+
+def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
+    # one small disk resting on the floor: vertical stiffness 4 eps_w / d^2 = 8 on a unit mass,
+    # overlap g / 8; its bouncing cannot open the contact while 2 sqrt(E / 8) < g / 8, with
+    # E = v^2 / 2, i.e. while v < g / 4. Horizontal sliding is a zero mode and is not counted.
+    scene = Scene(n=1, width=2.0)
+    g = scene.gravity
+    rest = np.array([[1.0, 0.5 - g / 8]])
+    args = (scene.diameters, scene.masses, 2.0, g, 2.0, True, True, True)
+    for vy, expected in ((0.9 * g / 4, True), (1.1 * g / 4, False)):
+        assert _kernels._settles_at(rest, np.array([[0.0, vy]]), rest, *args) is expected
+    assert _kernels._settles_at(rest, np.array([[0.3, 0.0]]), rest, *args)
+
+
+@pytest.mark.parametrize("trial", [406, 1098, 2930])
+def test_trials_that_ended_on_a_saddle_now_end_as_plain_md_does(trial):
+    # seed 1, N = 7: these stopped on the saddle between a state and its mirror image
+    from mspackings.stability import analyze, same_spectrum
+    scene = Scene(**N7)
+    fast = run_trials(scene, 1, [trial])
+    slow = run_trials(scene, 1, [trial], Deposition(newton=False))
+    a, b = analyze(scene, fast.positions[0]), analyze(scene, slow.positions[0])
+    assert a.stable and b.stable
+    assert a.contact_set() == b.contact_set() and same_spectrum(a.eigenvalues, b.eigenvalues)
+    assert np.abs(fast.positions[0] - slow.positions[0])[~a.rattlers].max() <= 1e-9
+    assert fast.steps[0] < slow.steps[0]  # the finish still shortened the trial
+
+
+def test_no_converged_n7_trial_is_a_saddle():
+    from mspackings.stability import analyze, dynamical_matrix, zero_tolerance
+    scene = Scene(**N7)
+    out = run_trials(scene, 1, range(4000))
+    assert out.converged.all()
+    saddles, not_ms = [], []
+    for k in range(4000):
+        lam = np.linalg.eigvalsh(dynamical_matrix(scene, out.positions[k]))
+        if lam[0] < -zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1]))):
+            saddles.append(k)
+        if not analyze(scene, out.positions[k]).stable:
+            not_ms.append(k)
+    assert saddles == [] and not_ms == []

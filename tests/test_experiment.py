@@ -11,8 +11,8 @@ import naive
 import numpy as np
 import pytest
 
-from mspackings.enumerate import (STANDARD_GRAVITY, Scene, Vibrated, random_start, run_chain,
-                                  run_vibrated, time_step, trial_rng, vibrate_cycle)
+from mspackings.enumerate import (STANDARD_GRAVITY, Scene, Vibrated, random_start, relax,
+                                  run_chain, run_vibrated, time_step, trial_rng, vibrate_cycle)
 from mspackings.enumerate._kernels import kernels_for
 from mspackings.graphs import distance
 from mspackings.stability import analyze
@@ -38,11 +38,19 @@ def test_time_unit_and_amplitudes():
     assert t0 == pytest.approx(math.sqrt(1.85e-3 * 4e-3 / STANDARD_GRAVITY), rel=1e-15)
     shake, rest, tap = VIB.stages(scene)
     # back to physical units: A sigma_s (2 pi f)^2 / g is the peak acceleration asked for
-    for (name, amp, omega, steps), f, accel, seconds in ((shake, 50, 10.0, 0.1), (tap, 400, 0.5, 0.5)):
+    for (name, amp, omega, steps, dt), f, accel, seconds in ((shake, 50, 10.0, 0.1), (tap, 400, 0.5, 0.5)):
         assert omega / t0 == pytest.approx(2 * math.pi * f)
         assert amp * 4e-3 * (2 * math.pi * f) ** 2 / STANDARD_GRAVITY == pytest.approx(accel)
-        assert steps * time_step(scene) * t0 == pytest.approx(seconds, rel=1e-3)
-    assert rest[1] == 0.0
+        # a whole number of periods (5 and 200 here), in steps no longer than the protocol's
+        assert steps * dt * t0 == pytest.approx(seconds, rel=1e-12)
+        assert time_step(scene) * (1 - 1.0 / steps) < dt <= time_step(scene)
+    assert rest[1] == 0.0 and rest[4] == time_step(scene)
+    assert rest[3] * rest[4] * t0 == pytest.approx(0.4, rel=1e-3)
+    # stage lengths round to whole periods; less than one period is refused in one line
+    odd = Vibrated(small_diameter=4.0, shake_seconds=0.104).stages(scene)[0]
+    assert odd[3] * odd[4] * t0 == pytest.approx(0.1, rel=1e-12)
+    with pytest.raises(ValueError, match="shake_seconds: 0.005 s at 50 Hz is less than one period"):
+        Vibrated(small_diameter=4.0, shake_seconds=0.005).stages(scene)
     with pytest.raises(ValueError, match="small_diameter"):
         Vibrated(small_diameter=0.0)
     with pytest.raises(ValueError, match="chains"):
@@ -97,6 +105,34 @@ def test_vibrated_floor_is_the_only_energy_source():
             assert e1 == pytest.approx(e0, rel=1e-4)
         else:
             assert e1 < e0
+
+
+def test_floor_is_continuous_across_stage_boundaries():
+    # the energy a stage ends with (floor where it is then) is the energy the next starts with
+    # (floor at y = 0): the floor ends every stage at y_f = 0. A floor that jumped would change
+    # the energy of the floor springs; a bed resting on the floor (Gamma 0.8 lifts nothing)
+    # shows it (the old stage lengths: a jump of 2e-4 sigma_s, 1e-5 of the energy)
+    scene = Scene(n=4, width=2.65)
+    start = relax(scene, random_start(scene, trial_rng(3, 1))).positions
+    gentle = Vibrated(small_diameter=4.0, max_steps=1, shake_acceleration=0.8,
+                      tap_acceleration=0.8)
+    log = []
+    vibrate_cycle(scene, start, gentle, trial_rng(5, 0), energy_log=log)
+    for (_, _, _, after), (_, _, before, _) in zip(log, log[1:]):
+        assert before == pytest.approx(after, rel=1e-13)
+    # without damping each stage's energy gain is the floor's work, to O(dt^2), over the cycle
+    scene = Scene(n=4, width=2.65, damping=0.0)
+    mismatch = []
+    for dt in (0.02, 0.01):
+        log = []
+        vibrate_cycle(scene, start, Vibrated(small_diameter=4.0, time_step=dt, max_steps=1),
+                      trial_rng(5, 0), energy_log=log)
+        assert [row[0] for row in log] == ["shake", "rest", "tap"]
+        shake_work = log[0][1]
+        assert abs(shake_work) > 1e-3  # the shake throws the bed
+        mismatch.append(sum(abs(after - before - work) for _, work, before, after in log))
+    assert mismatch[1] < 0.02 * abs(shake_work)
+    assert mismatch[1] < mismatch[0] / 3  # second order in dt
 
 
 def test_vibrated_chains_reproducible_and_stable():

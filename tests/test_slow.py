@@ -10,18 +10,28 @@ from mspackings.stability import analyze, stiffness_threshold
 pytestmark = pytest.mark.slow
 
 
-def test_newton_finish_agrees_with_plain_md_in_995_of_1000_trials():
+def test_newton_finish_agrees_with_plain_md_in_every_one_of_1000_trials():
+    """Plain MD is the oracle: the finish may only shorten a trial, never change its outcome.
+
+    Both paths run the same trajectory up to the switch; from there the settling motion decays
+    onto the same minimum, so positions agree to the force threshold's resolution (a residual
+    force of 1e-14 on a contact of stiffness ~0.05 leaves ~1e-12; 1e-9 is far above that and
+    far below any distinct state, about 1e-2 apart).
+    """
     scene = Scene(n=7, width=4.25314)
-    agree = 0
+    agree, failures = 0, []
     for k in range(1000):
         start = random_start(scene, trial_rng(2009, k))
         fast = _integrate(scene, start.copy(), Deposition())
         slow = _integrate(scene, start.copy(), Deposition(newton=False))
         assert fast.converged and slow.converged
         a, b = analyze(scene, fast.positions), analyze(scene, slow.positions)
-        agree += (np.array_equal(a.rattlers, b.rattlers) and a.contact_set() == b.contact_set()
-                  and np.abs(fast.positions - slow.positions)[~a.rattlers].max() <= 1e-9)
-    assert agree >= 995
+        ok = (np.array_equal(a.rattlers, b.rattlers) and a.contact_set() == b.contact_set()
+              and np.abs(fast.positions - slow.positions)[~a.rattlers].max() <= 1e-9)
+        agree += ok
+        if not ok:
+            failures.append((k, a.reason, b.reason))
+    assert agree == 1000, failures
 
 
 def test_stiffness_thresholds_of_n7_packings():

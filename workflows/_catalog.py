@@ -27,9 +27,11 @@ class Catalog:
     """States found so far, their counts, and the per-trial log, merged in strict trial order.
 
     The spectrum is the key: an MS trial joins the lowest-numbered state whose *first* packing
-    matches its spectrum, else it founds a new state. The other views are checked, not used:
-    a trial with another network key than its state's first packing is an identity
-    disagreement; one further than Delta R* from it is a spread violation.
+    matches its spectrum, else it founds a new state. The spectrum cannot tell mirror images
+    apart, so with ``mirror=False`` a match must also lie within Delta R* of that first packing
+    without the mirror. The other views are checked, not used: a trial with another network key
+    than its state's first packing is an identity disagreement; one further than Delta R* from
+    it is a spread violation.
     """
 
     def __init__(self, scene: Scene, *, mirror: bool = True, tolerance: float = SPECTRUM_TOLERANCE):
@@ -70,6 +72,28 @@ class Catalog:
         return self.n_states > 0 and self.trials_done >= factor * (self.last_new_trial + 1)
 
     # --- merging -------------------------------------------------------------------------
+    def _distance(self, state, positions, rattlers) -> float:
+        return distance(self.scene, self.positions[state], positions,
+                        rattlers_a=self.rattlers[state], rattlers_b=rattlers, mirror=self.mirror)
+
+    def _match(self, positions, rattlers, eigenvalues) -> tuple[int, float]:
+        """(state, Delta R to its first packing) of an MS packing; (-1, nan) for a new state.
+
+        With mirror images identified the spectrum alone decides (it is blind to the mirror).
+        With them apart, a spectrum match is also required to lie within Delta R* of the state's
+        first packing without the mirror: of a mirror pair, only the right one does.
+        """
+        candidates = self.index.matches(eigenvalues)
+        if self.mirror:
+            if not candidates:
+                return -1, np.nan
+            return candidates[0], self._distance(candidates[0], positions, rattlers)
+        for state in candidates:
+            d = self._distance(state, positions, rattlers)
+            if d < SAME_MICROSTATE:
+                return state, d
+        return -1, np.nan
+
     def _add_state(self, trial, positions, rattlers, eigenvalues, key):
         self.index.add(eigenvalues)
         self.positions.append(np.array(positions, dtype=np.float64))
@@ -94,7 +118,7 @@ class Catalog:
             self.trial_state.append(NOT_MS)
             self.trial_distance.append(np.nan)
             return
-        state = self.index.find(eigenvalues)
+        state, d = self._match(positions, rattlers, eigenvalues)
         if state < 0:
             state = self._add_state(trial, positions, rattlers, eigenvalues, key)
             self.trial_state.append(state)
@@ -103,8 +127,6 @@ class Catalog:
         self.count[state] += 1
         if key != self.graph_key[state]:
             self.disagreements.append(trial)
-        d = distance(self.scene, self.positions[state], positions, rattlers_a=self.rattlers[state],
-                     rattlers_b=rattlers, mirror=self.mirror)
         if d > self.spread[state]:
             self.spread[state] = d
         if d >= SAME_MICROSTATE:

@@ -342,6 +342,10 @@ def export_packings(store, file, *, position_noise: float = 0.0, seed: int = 0) 
     out = Path(file)
     if out.suffix.lower() not in (".csv", ".npz"):
         raise ValueError(f"file {str(out)!r} must end in .csv or .npz")
+    if not out.parent.is_dir():
+        raise ValueError(f"file {str(out)!r}: the directory {str(out.parent)!r} does not exist")
+    if out.is_dir():
+        raise ValueError(f"file {str(out)!r} is a directory")
     cat = open_catalog(store)
     if cat.attrs["protocol"].get("name") == "measured":
         raise StoreError(f"store {str(store)!r} holds measured packings; export writes "

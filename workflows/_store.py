@@ -62,7 +62,29 @@ def _read_attrs(p: Path) -> dict:
     if attrs.get("format") not in READABLE_FORMATS:
         raise StoreError(f"{str(p)!r} has format {attrs.get('format')!r}; this version reads "
                          f"{' and '.join(map(repr, READABLE_FORMATS))} only")
+    _check_schema(p, group)
     return attrs
+
+
+#: The arrays every readable format has, by group.
+REQUIRED_ARRAYS = {
+    "states": ("positions", "rattlers", "eigenvalues", "count", "first_trial", "graph_key", "spread"),
+    "trials": ("state", "distance"),
+    "commits": ("trials_done", "n_states", "wall_seconds"),
+}
+
+
+def _check_schema(p: Path, group):
+    """A StoreError naming the first group or array a damaged store lacks."""
+    for sub, names in REQUIRED_ARRAYS.items():
+        try:
+            arrays = {name for name, _ in group[sub].arrays()}
+        except KeyError:
+            raise StoreError(f"{str(p)!r} is a damaged catalog: it has no {sub!r} group") from None
+        missing = [name for name in names if name not in arrays]
+        if missing:
+            raise StoreError(f"{str(p)!r} is a damaged catalog: {sub!r} lacks the arrays "
+                             f"{', '.join(missing)}")
 
 
 def open_catalog(path) -> StoredCatalog:

@@ -92,18 +92,21 @@ def deposit(trials: int = 1000, out=sys.stdout):
     say(f"  ratio engine / baseline: {e / b:.2f}x")
 
     # 2. outcome agreement of the Newton finish with plain MD at the engine's dt
-    agree = 0
+    agree = not_ms_engine = not_ms_plain = 0
     t = time.perf_counter()
     plain_res = [_integrate(scene, s.copy(), plain) for s in starts]
     plain_rate = trials / (time.perf_counter() - t)
     for p_final, r in zip(final_e, plain_res):
         a, q = analyze(scene, p_final), analyze(scene, r.positions)
+        not_ms_engine += not a.stable
+        not_ms_plain += not q.stable
         ok = (np.array_equal(a.rattlers, q.rattlers) and a.contact_set() == q.contact_set()
               and np.abs(p_final[~a.rattlers] - r.positions[~a.rattlers]).max() <= 1e-9)
         agree += ok
     say(f"\n[newton finish] plain MD at the engine's dt: {plain_rate:.1f} trials/s "
         f"(the finish alone gives {e / plain_rate:.2f}x)")
     say(f"  same contact network and non-rattler positions within 1e-9: {agree}/{trials} = {agree / trials:.4f}")
+    say(f"  not MS: engine {not_ms_engine}/{trials}, plain MD {not_ms_plain}/{trials}")
 
     # 3. classification cost against the trial
     t = time.perf_counter()
