@@ -7,6 +7,7 @@ import pytest
 
 MODULES = [
     "mspackings.enumerate._scene",
+    "mspackings.enumerate._vertices",
     "mspackings.stability._analysis",
     "mspackings.stability._spectrum",
     "mspackings.graphs._canonical",
