@@ -282,17 +282,21 @@ def _smallest_margin(pos, diam, width, walls, gravity, damping):
 
 
 @jit
-def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, walls, gravity, damping):
+def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, time_left,
+                walls, gravity, damping):
     """Whether damped dynamics from (pos, vel) must end at the minimum ``target`` (Newton's).
 
     In the harmonic basin of ``target`` (mass-weighted Hessian D, eigenpairs lambda_k, v_k) the
     motion's energy in the stiff modes, ``E = sum_k (c_k^2 + lambda_k p_k^2) / 2`` with
     ``c_k, p_k`` the mass-weighted velocity and displacement along v_k, only decays, so the
     mass-weighted excursion stays below ``sqrt(2 E / lambda_min)``, and no gap or overlap
-    changes by more than ``2 sqrt(E / (lambda_min m_min))``. When that is below the smallest
-    gap or overlap at ``target`` the contact network cannot change on the way, and the dynamics
-    can only settle at ``target``. Modes within the zero tolerance (a rattler sliding on the
-    floor) are left out: their motion moves no force, as in the plain stopping rule.
+    changes by more than ``2 sqrt(E / (lambda_min m_min))``. Motion along zero modes (a rattler
+    sliding on the frictionless floor) is not damped: over the ``time_left`` that the step
+    budget still allows it moves a gap by at most ``sqrt(2 / m_min) |c_0| time_left``. When the
+    sum is below the smallest gap or overlap at ``target`` the contact network cannot change on
+    the way, and the dynamics can only settle at ``target``. Two safety factors cover what the
+    harmonic picture leaves out (anharmonic terms of order |u| / r, Verlet's shadow energy,
+    about 1 % at the scene's time step): the bound is doubled.
     """
     n = pos.shape[0]
     lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, diam, mass, width, eps_w,
@@ -300,21 +304,24 @@ def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, walls, gravity, d
     lam0 = zero_tolerance(g, max(abs(lam[0]), abs(lam[-1])))
     energy = 0.0
     lowest = np.inf
+    drift2 = 0.0
     for k in range(2 * n):
-        if lam[k] <= lam0:
-            continue
         c = 0.0
         p = 0.0
         for a in range(2 * n):
             w = math.sqrt(mass[a // 2])
             c += vec[a, k] * w * vel[a // 2, a % 2]
             p += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
+        if lam[k] <= lam0:
+            drift2 += c * c
+            continue
         energy += 0.5 * (c * c + lam[k] * p * p)
         lowest = min(lowest, lam[k])
-    if energy == 0.0:
-        return True
-    return 2.0 * math.sqrt(energy / (lowest * mass.min())) < _smallest_margin(target, diam, width,
-                                                               walls, gravity, damping)
+    m_min = mass.min()
+    reach = math.sqrt(2.0 * drift2 / m_min) * time_left
+    if energy > 0.0:
+        reach += 2.0 * math.sqrt(energy / (lowest * m_min))
+    return 2.0 * reach < _smallest_margin(target, diam, width, walls, gravity, damping)
 
 
 @jit
@@ -404,7 +411,7 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
             if _newton(trial, diam, mass, width, g, eps_w, fmax, newton_iter,
                        walls, gravity, damping) and \
                     _settles_at(pos, vel, trial, diam, mass, width, g, eps_w,
-                                walls, gravity, damping):
+                                (max_steps - step) * dt, walls, gravity, damping):
                 pos[:, :] = trial
                 vel[:, :] = 0.0
                 worst = _conservative_forces(pos, diam, mass, width, g, eps_w, fc,

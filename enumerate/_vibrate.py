@@ -101,7 +101,7 @@ class Vibrated(_Protocol):
         """The floor motion of one cycle in reduced units: (name, amplitude, omega, steps, dt).
 
         A moving stage lasts a whole number of floor periods (its seconds times its frequency,
-        rounded to the nearest whole number, at least one) and takes its own time step, the
+        rounded half up to a whole number, at least one) and takes its own time step, the
         largest not above the protocol's that divides that duration into whole steps. The floor
         ``y_f = A (sin(omega t + phi) - sin phi)`` then ends every stage where the next one
         starts, at y_f = 0: a stage cut at a step count of its own would leave the floor up to
@@ -127,13 +127,15 @@ class Vibrated(_Protocol):
             if amplitude == 0.0 or seconds == 0.0:
                 out.append((name, 0.0, omega, int(round(seconds / t0 / dt)), dt))
                 continue
-            periods = round(seconds * f)
+            periods = math.floor(seconds * f + 0.5)
             if periods < 1:
                 raise ValueError(
                     f"{name}_seconds: {seconds:g} s at {f:g} Hz is less than one period; a moving "
                     f"stage lasts a whole number of periods (at least {1 / f:g} s)")
             duration = periods * 2.0 * math.pi / omega
-            steps = math.ceil(duration / dt * (1.0 - 1e-12))
+            steps = max(1, round(duration / dt))
+            if duration / steps > dt:
+                steps += 1
             out.append((name, amplitude, omega, steps, duration / steps))
         total = sum(s[3] for s in out)
         if total > MAX_CYCLE_STEPS:
@@ -170,7 +172,6 @@ def vibrate_cycle(scene: Scene, positions, protocol: Vibrated, rng: np.random.Ge
     pos = _check_positions(scene, positions)
     k = kernels_for(scene)
     vel = np.zeros_like(pos)
-    dt = protocol.time_step or time_step(scene)
     diam, mass = scene.diameters, scene.masses
     phases = rng.uniform(0.0, 2.0 * math.pi, size=2)
     moving = iter(phases)
@@ -182,7 +183,8 @@ def vibrate_cycle(scene: Scene, positions, protocol: Vibrated, rng: np.random.Ge
                                 scene.wall_energy, scene.damping, stage_dt, steps, amplitude,
                                 omega, phase)
         if not (np.all(np.isfinite(pos)) and math.isfinite(after)):
-            raise TimeStepError(f"time_step: the {name} stage blew up; dt = {dt:.3g} is too large")
+            raise TimeStepError(f"time_step: the {name} stage blew up; its dt = {stage_dt:.3g} "
+                                f"is too large")
         if energy_log is not None:
             energy_log.append((name, work, before, after))
     return _integrate(scene, pos, protocol, vel)

@@ -378,3 +378,39 @@ def test_no_mirror_keeps_mirror_images_apart_and_mirror_on_is_the_spectral_rule(
         assert distance(SCENE, st["positions"][a], st["positions"][b], mirror=False, **args) > 0.01
         assert st["graph_key"][a] != st["graph_key"][b]
     assert off.attrs["n_states"] == on.attrs["n_states"] + len(pairs)
+
+
+def test_a_store_of_older_rules_is_read_but_not_resumed(reference, tmp_path):
+    import zarr
+    path, _ = reference
+    old = tmp_path / "old"
+    shutil.copytree(path, old)
+    group = zarr.open_group(str(old), mode="r+", use_consolidated=False)
+    attrs = dict(group.attrs)
+    del attrs["rules_revision"]  # as every store before revision 2
+    group.attrs.clear()
+    group.update_attributes(attrs)
+    assert open_catalog(old).attrs["trials_done"] == open_catalog(path).attrs["trials_done"]
+    digest = tree_digest(old)
+    with pytest.raises(StoreError, match="rules revision 1, this version runs revision 2"):
+        run_campaign(None, old)
+    assert tree_digest(old) == digest
+
+
+def test_no_mirror_counts_a_same_spectrum_stranger_as_a_spread_violation():
+    from mspackings.workflows import Catalog
+    scene = Scene(n=3, width=3.0, ratio=1.0)
+    none = np.zeros(3, dtype=bool)
+    lam = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    a = np.array([[0.6, 0.5], [1.7, 0.5], [1.1, 1.4]])
+    mirror = a * [-1, 1] + [3.0, 0.0]
+    stranger = np.array([[0.6, 0.5], [2.4, 0.5], [1.5, 1.4]])
+    cat = Catalog(scene, mirror=False)
+    for trial, p in enumerate((a, mirror, a, stranger)):
+        cat.merge_trial(trial, True, True, p, none, lam, "k")
+    assert cat.trial_state == [0, 1, 0, 2]  # the mirror image and the stranger found states
+    assert cat.violations == [3]  # only the stranger: the spectrum's state is not its mirror
+    on = Catalog(scene, mirror=True)
+    for trial, p in enumerate((a, mirror, a, stranger)):
+        on.merge_trial(trial, True, True, p, none, lam, "k")
+    assert on.trial_state == [0, 0, 0, 0] and on.violations == [3]

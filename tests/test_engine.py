@@ -310,6 +310,10 @@ def test_newton_refuses_a_balanced_saddle():
     fc = np.empty_like(column)
     assert math.sqrt(k.conservative_forces(column, d, m, 3.0, scene.gravity, 2.0, fc)) < 1e-15
     assert np.linalg.eigvalsh(dynamical_matrix(scene, column))[0] < -1e-4  # a saddle
+    # started on the column itself Newton converges at once: only the curvature can refuse it
+    trial = column.copy()
+    assert not k.newton(trial, d, m, 3.0, scene.gravity, 2.0, scene.fmax, 36)
+    np.testing.assert_array_equal(trial, column)
     near = column + [[0.0, 0.0], [1e-5, 0.0]]  # Newton from here converges onto the column
     trial = near.copy()
     assert not k.newton(trial, d, m, 3.0, scene.gravity, 2.0, scene.fmax, 36)
@@ -319,14 +323,19 @@ def test_newton_refuses_a_balanced_saddle():
 def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
     # one small disk resting on the floor: vertical stiffness 4 eps_w / d^2 = 8 on a unit mass,
     # overlap g / 8; its bouncing cannot open the contact while 2 sqrt(E / 8) < g / 8, with
-    # E = v^2 / 2, i.e. while v < g / 4. Horizontal sliding is a zero mode and is not counted.
+    # E = v^2 / 2, i.e. while v < g / 4; the kernel asks half that (its safety factor 2).
+    # Horizontal sliding is undamped: it counts as v_x sqrt(2) t over the time t left, against
+    # the same smallest margin (the floor overlap; the walls are 0.5 away).
     scene = Scene(n=1, width=2.0)
     g = scene.gravity
     rest = np.array([[1.0, 0.5 - g / 8]])
-    args = (scene.diameters, scene.masses, 2.0, g, 2.0, True, True, True)
-    for vy, expected in ((0.9 * g / 4, True), (1.1 * g / 4, False)):
-        assert _kernels._settles_at(rest, np.array([[0.0, vy]]), rest, *args) is expected
-    assert _kernels._settles_at(rest, np.array([[0.3, 0.0]]), rest, *args)
+    args = (scene.diameters, scene.masses, 2.0, g, 2.0)
+    flags = (True, True, True)
+    for vy, expected in ((0.45 * g / 4, True), (0.55 * g / 4, False)):
+        assert _kernels._settles_at(rest, np.array([[0.0, vy]]), rest, *args, 0.0, *flags) is expected
+    slide = (g / 8) / (2 * math.sqrt(2) * 100.0)  # reaches the margin in t = 100
+    for t, expected in ((90.0, True), (110.0, False)):
+        assert _kernels._settles_at(rest, np.array([[slide, 0.0]]), rest, *args, t, *flags) is expected
 
 
 @pytest.mark.parametrize("trial", [406, 1098, 2930])

@@ -22,7 +22,7 @@ from mspackings.stability import SPECTRUM_TOLERANCE
 
 from ._batch import join_parts, run_batch, run_chain_part
 from ._catalog import Catalog
-from ._store import CatalogStore, StoreError, _check_path, _read_attrs, store_lock
+from ._store import RULES_REVISION, CatalogStore, StoreError, _check_path, _read_attrs, store_lock
 
 __all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "CampaignInterrupted"]
 
@@ -115,6 +115,11 @@ def _prepare(path: Path, scene, seed, protocol, mirror):
         pass  # an empty directory: a new store
     elif path.exists():
         attrs = _read_attrs(path)
+        revision = attrs.get("rules_revision", 1)
+        if revision != RULES_REVISION:
+            raise StoreError(f"store {str(path)!r} was made under rules revision {revision}, this "
+                             f"version runs revision {RULES_REVISION}; resuming would mix two "
+                             f"rules in one trial log: start a new store")
         stored_scene = Scene.from_dict(attrs["scene"])
         if scene is not None and scene.to_dict() != stored_scene.to_dict():
             diff = sorted(k for k, v in scene.to_dict().items() if attrs["scene"].get(k) != v)

@@ -31,7 +31,8 @@ class Catalog:
     apart, so with ``mirror=False`` a match must also lie within Delta R* of that first packing
     without the mirror. The other views are checked, not used: a trial with another network key
     than its state's first packing is an identity disagreement; one further than Delta R* from
-    it is a spread violation.
+    it is a spread violation (with mirror images apart: a trial that founds a state although a
+    state of its spectrum exists that is not its mirror image).
     """
 
     def __init__(self, scene: Scene, *, mirror: bool = True, tolerance: float = SPECTRUM_TOLERANCE):
@@ -72,12 +73,14 @@ class Catalog:
         return self.n_states > 0 and self.trials_done >= factor * (self.last_new_trial + 1)
 
     # --- merging -------------------------------------------------------------------------
-    def _distance(self, state, positions, rattlers) -> float:
+    def _distance(self, state, positions, rattlers, mirror=None) -> float:
         return distance(self.scene, self.positions[state], positions,
-                        rattlers_a=self.rattlers[state], rattlers_b=rattlers, mirror=self.mirror)
+                        rattlers_a=self.rattlers[state], rattlers_b=rattlers,
+                        mirror=self.mirror if mirror is None else mirror)
 
-    def _match(self, positions, rattlers, eigenvalues) -> tuple[int, float]:
-        """(state, Delta R to its first packing) of an MS packing; (-1, nan) for a new state.
+    def _match(self, positions, rattlers, eigenvalues) -> tuple[int, float, int]:
+        """(state, Delta R to its first packing, -1) of an MS packing; (-1, nan, twin) when it
+        founds a new state, ``twin`` being the lowest spectrum match (-1 if none).
 
         With mirror images identified the spectrum alone decides (it is blind to the mirror).
         With them apart, a spectrum match is also required to lie within Delta R* of the state's
@@ -86,13 +89,13 @@ class Catalog:
         candidates = self.index.matches(eigenvalues)
         if self.mirror:
             if not candidates:
-                return -1, np.nan
-            return candidates[0], self._distance(candidates[0], positions, rattlers)
+                return -1, np.nan, -1
+            return candidates[0], self._distance(candidates[0], positions, rattlers), -1
         for state in candidates:
             d = self._distance(state, positions, rattlers)
             if d < SAME_MICROSTATE:
-                return state, d
-        return -1, np.nan
+                return state, d, -1
+        return -1, np.nan, candidates[0] if candidates else -1
 
     def _add_state(self, trial, positions, rattlers, eigenvalues, key):
         self.index.add(eigenvalues)
@@ -118,8 +121,12 @@ class Catalog:
             self.trial_state.append(NOT_MS)
             self.trial_distance.append(np.nan)
             return
-        state, d = self._match(positions, rattlers, eigenvalues)
+        state, d, twin = self._match(positions, rattlers, eigenvalues)
         if state < 0:
+            if twin >= 0 and self._distance(twin, positions, rattlers, mirror=True) >= SAME_MICROSTATE:
+                # its spectrum's state is neither it nor its mirror image: what the spread
+                # check would have flagged had the spectrum decided alone
+                self.violations.append(trial)
             state = self._add_state(trial, positions, rattlers, eigenvalues, key)
             self.trial_state.append(state)
             self.trial_distance.append(0.0)

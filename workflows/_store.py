@@ -16,11 +16,15 @@ from zarr.core.sync import sync
 
 from ._catalog import UNWRITTEN, counts_and_spreads
 
-__all__ = ["FORMAT", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore"]
+__all__ = ["FORMAT", "RULES_REVISION", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore"]
 
 FORMAT = "mspackings-catalog/2"
 #: Formats this version reads: /1 is /2 without the protocol-specific arrays (README).
 READABLE_FORMATS = ("mspackings-catalog/1", FORMAT)
+#: Revision of the rules a store's trials were made and merged under (engine and catalog). 2: the
+#: Newton finish only at a minimum, mirror images apart with mirror off, a continuous vibrated
+#: floor. A store of another revision is read as usual but not resumed (two rules in one log).
+RULES_REVISION = 2
 STATE_CHUNK = 1024
 TRIAL_CHUNK = 65536
 COMMIT_CHUNK = 4096
@@ -79,7 +83,7 @@ def _check_schema(p: Path, group):
     for sub, names in REQUIRED_ARRAYS.items():
         try:
             arrays = {name for name, _ in group[sub].arrays()}
-        except KeyError:
+        except (KeyError, AttributeError, TypeError):  # missing, or an array where a group belongs
             raise StoreError(f"{str(p)!r} is a damaged catalog: it has no {sub!r} group") from None
         missing = [name for name in names if name not in arrays]
         if missing:
@@ -179,7 +183,8 @@ class CatalogStore:
         if chains:
             commits.create_array("chain_positions", shape=(0, chains, n, 2),
                                  chunks=(1, chains, n, 2), dtype="float64", fill_value=np.nan)
-        group.update_attributes({"saturated": False, **attrs, "format": FORMAT, "trials_done": 0,
+        group.update_attributes({"saturated": False, **attrs, "format": FORMAT,
+                                 "rules_revision": RULES_REVISION, "trials_done": 0,
                                  "n_states": 0, "n_commits": 0, "last_new_trial": -1,
                                  "wall_seconds": 0.0})
         return cls(p, group)
