@@ -284,7 +284,9 @@ def _smallest_margin(pos, diam, width, walls, gravity, damping):
 @jit
 def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, time_left,
                 walls, gravity, damping):
-    """Whether damped dynamics from (pos, vel) must end at the minimum ``target`` (Newton's).
+    """Whether damped dynamics from (pos, vel) must end at ``target`` (Newton's balanced point).
+
+    Not at a saddle (an eigenvalue of D below minus the zero tolerance): there is no basin.
 
     In the harmonic basin of ``target`` (mass-weighted Hessian D, eigenpairs lambda_k, v_k) the
     motion's energy in the stiff modes, ``E = sum_k (c_k^2 + lambda_k p_k^2) / 2`` with
@@ -294,14 +296,16 @@ def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, time_left,
     sliding on the frictionless floor) is not damped: over the ``time_left`` that the step
     budget still allows it moves a gap by at most ``sqrt(2 / m_min) |c_0| time_left``. When the
     sum is below the smallest gap or overlap at ``target`` the contact network cannot change on
-    the way, and the dynamics can only settle at ``target``. Two safety factors cover what the
-    harmonic picture leaves out (anharmonic terms of order |u| / r, Verlet's shadow energy,
-    about 1 % at the scene's time step): the bound is doubled.
+    the way, and the dynamics can only settle at ``target``. A safety factor of 2 on the bound
+    covers what the harmonic picture leaves out (anharmonic terms of order |u| / r, Verlet's
+    shadow energy, about 1 % at the scene's time step).
     """
     n = pos.shape[0]
     lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, diam, mass, width, eps_w,
                                                      walls, gravity, damping))
     lam0 = zero_tolerance(g, max(abs(lam[0]), abs(lam[-1])))
+    if lam[0] < -lam0:
+        return False  # a saddle: no basin to settle in
     energy = 0.0
     lowest = np.inf
     drift2 = 0.0
@@ -325,7 +329,8 @@ def _settles_at(pos, vel, target, diam, mass, width, g, eps_w, time_left,
 
 
 @jit
-def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, damping):
+def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, minimum_only,
+            walls, gravity, damping):
     """Newton's method on the current contact network; True and ``pos`` updated on success.
 
     Success means every net force is below ``fmax`` while the set of overlapping pairs and
@@ -334,6 +339,8 @@ def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, da
     any stationary point of the network's energy; damped dynamics that lingers near an unstable
     balance (a saddle between a state and its mirror image) would otherwise be stopped on the
     saddle, where plain dynamics rolls off into a state. On failure ``pos`` is left as it was.
+    ``minimum_only`` False leaves the curvature to the caller (the integrator's
+    :func:`_settles_at` looks at the same spectrum anyway).
     """
     n = pos.shape[0]
     x = pos.copy()
@@ -359,10 +366,11 @@ def _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, walls, gravity, da
             return False
         worst = _conservative_forces(x, diam, mass, width, g, eps_w, fc, walls, gravity, damping)
         if worst < fmax * fmax:
-            lam = np.linalg.eigvalsh(_mass_weighted_hessian(x, diam, mass, width, eps_w,
-                                                            walls, gravity, damping))
-            if lam[0] < -zero_tolerance(g, max(abs(lam[0]), abs(lam[-1]))):
-                return False
+            if minimum_only:
+                lam = np.linalg.eigvalsh(_mass_weighted_hessian(x, diam, mass, width, eps_w,
+                                                                walls, gravity, damping))
+                if lam[0] < -zero_tolerance(g, max(abs(lam[0]), abs(lam[-1]))):
+                    return False
             pos[:, :] = x
             return True
     return False
@@ -408,7 +416,7 @@ def _integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,
         if worst < newton_force * newton_force and step - last_try >= newton_every:
             last_try = step
             trial = pos.copy()
-            if _newton(trial, diam, mass, width, g, eps_w, fmax, newton_iter,
+            if _newton(trial, diam, mass, width, g, eps_w, fmax, newton_iter, False,
                        walls, gravity, damping) and \
                     _settles_at(pos, vel, trial, diam, mass, width, g, eps_w,
                                 (max_steps - step) * dt, walls, gravity, damping):
@@ -526,7 +534,7 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
 
     @jit
     def newton(pos, diam, mass, width, g, eps_w, fmax, max_iter):
-        return _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, W, G, D)
+        return _newton(pos, diam, mass, width, g, eps_w, fmax, max_iter, True, W, G, D)
 
     @jit
     def integrate(pos, vel, diam, mass, width, g, eps_w, b, fmax, dt, max_steps,

@@ -353,6 +353,8 @@ def test_trials_that_ended_on_a_saddle_now_end_as_plain_md_does(trial):
 
 
 def test_no_converged_n7_trial_is_a_saddle():
+    # the oracle is plain MD: on these 4000 trials it ends every one MS (measured in the
+    # correctness issue), so the finish may leave neither a saddle nor any other non-MS packing
     from mspackings.stability import analyze, dynamical_matrix, zero_tolerance
     scene = Scene(**N7)
     out = run_trials(scene, 1, range(4000))

@@ -176,3 +176,21 @@ def test_scaling_fits_a(tmp_path, n4_store):
     s3, s4 = open_catalog(n3).attrs["n_states"], open_catalog(n4_store).attrs["n_states"]
     assert res["a"] == pytest.approx(math.log(s4 / s3))
     assert (tmp_path / "sc" / "scaling.png").stat().st_size > 0
+
+
+def test_distribution_chi_square_by_hand_and_pooling():
+    from scipy.stats import chi2
+
+    from mspackings.workflows.bench import chi_square
+    a = np.array([0] * 50 + [1] * 50)
+    b = np.array([0] * 70 + [1] * 30)
+    # by hand: column totals 120, 80 over 200 trials; expected 60 and 40 in each row
+    stat = 2 * ((50 - 60) ** 2 / 60 + (50 - 40) ** 2 / 40)
+    got = chi_square(a, b)
+    assert got[0] == pytest.approx(stat) and got[1] == 1
+    assert got[2] == pytest.approx(chi2.sf(stat, 1))
+    assert chi_square(a, a.copy()) == (0.0, 1, 1.0)
+    # outcomes expected fewer than 5 times are pooled into one bin: 3 bins, 2 degrees of freedom
+    rare_a = np.concatenate([a, [7, 8, -1]])
+    rare_b = np.concatenate([b, [9, -2]])
+    assert chi_square(rare_a, rare_b)[1] == 2

@@ -154,9 +154,12 @@ def deposit(trials: int = 1000, out=sys.stdout):
             f"{ms:.3f} ms/trial  converged {conv:.4f}  states {len(counts)}")
 
 
-def _state_ids(scene, trials, index) -> np.ndarray:
-    """State of each trial by spectrum in a shared index (-1: not converged or not MS)."""
+def _state_ids(scene, trials, index, outcomes: bool = False) -> np.ndarray:
+    """State of each trial by spectrum in a shared index (-1: not converged or not MS; with
+    ``outcomes``, -2 for not converged)."""
     out = np.full(trials.trial.size, -1)
+    if outcomes:
+        out[~trials.converged] = -2
     for row in np.flatnonzero(trials.converged):
         a = analyze(scene, trials.positions[row])
         if a.stable:
@@ -168,6 +171,56 @@ def _state_ids(scene, trials, index) -> np.ndarray:
 def _counts(ids) -> dict:
     keys, counts = np.unique(ids[ids >= 0], return_counts=True)
     return dict(zip(keys.tolist(), counts.tolist()))
+
+
+#: The large-sample scenes of the throughput issue: (scene, trials).
+DISTRIBUTION_SCENES = {
+    "n5": (dict(n=5, width=2.65, height=6.0), 150_000),
+    "n7": (dict(n=7, width=4.25314, height=4.25314), 100_000),
+}
+
+
+def chi_square(ids_a, ids_b, min_expected: float = 5.0):
+    """Two-sample chi-square over outcomes (state ids; -1 not MS, -2 unconverged are outcomes too).
+
+    Outcomes whose expected count in either sample is below ``min_expected`` are pooled into one
+    bin (the chi-square approximation needs it). Returns (statistic, degrees of freedom, p).
+    """
+    from scipy.stats import chi2_contingency
+    ids_a, ids_b = np.asarray(ids_a), np.asarray(ids_b)
+    keys = np.union1d(ids_a, ids_b)
+    table = np.array([[np.sum(ids == k) for k in keys] for ids in (ids_a, ids_b)], dtype=float)
+    expected = table.sum(axis=0) * table.sum(axis=1)[:, None] / table.sum()
+    rare = expected.min(axis=0) < min_expected
+    table = np.column_stack([table[:, ~rare], table[:, rare].sum(axis=1)]) if rare.any() else table
+    table = table[:, table.sum(axis=0) > 0]
+    if table.shape[1] < 2:
+        return 0.0, 0, 1.0
+    stat, p, dof, _ = chi2_contingency(table, correction=False)
+    return float(stat), int(dof), float(p)
+
+
+def distribution(which: str = "n7", trials: int | None = None, seed: int = 2026, out=sys.stdout):
+    """The engine's state distribution against plain MD's (``newton=False``) on the same trials."""
+    say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
+    kwargs, default = DISTRIBUTION_SCENES[which]
+    scene, trials = Scene(**kwargs), trials or default
+    say(f"machine: {machine()}")
+    say(f"scene: {kwargs}, seed {seed}, {trials} trials; engine against plain MD (newton=False)")
+    index = SpectrumIndex()
+    ids = {}
+    for name, protocol in (("engine", Deposition()), ("plain MD", Deposition(newton=False))):
+        t = time.perf_counter()
+        res = run_trials(scene, seed, range(trials), protocol)
+        seconds = time.perf_counter() - t
+        ids[name] = _state_ids(scene, res, index, outcomes=True)
+        say(f"  {name:8s} {trials / seconds:8.1f} trials/s  median steps {np.median(res.steps):.0f}  "
+            f"not MS {int(np.sum(ids[name] == -1))}  unconverged {int(np.sum(ids[name] == -2))}")
+    a, b = ids["engine"], ids["plain MD"]
+    stat, dof, p = chi_square(a, b)
+    say(f"  states seen {len(np.unique(np.concatenate([a, b])[np.concatenate([a, b]) >= 0]))}; "
+        f"trials in another outcome than plain MD's: {int(np.sum(a != b))}")
+    say(f"  chi-square {stat:.2f} on {dof} degrees of freedom (rare outcomes pooled): p = {p:.3g}")
 
 
 def vibrated(cycles: int = 300, out=sys.stdout):
@@ -291,11 +344,15 @@ def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
-    parser.add_argument("what", choices=["deposit", "scaling", "vibrated"])
+    parser.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution"])
     parser.add_argument("--trials", type=int, default=None)
+    parser.add_argument("--scene", choices=sorted(DISTRIBUTION_SCENES), default="n7",
+                        help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")
     args = parser.parse_args(argv)
     if args.what == "deposit":
         deposit(args.trials or 1000)
+    elif args.what == "distribution":
+        distribution(args.scene, args.trials)
     elif args.what == "vibrated":
         vibrated(args.trials or 300)
     else:

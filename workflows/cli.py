@@ -144,8 +144,10 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--seed", type=_int, default=0)
 
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
-    b.add_argument("what", choices=["deposit", "scaling", "vibrated"])
+    b.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution"])
     b.add_argument("--trials", type=_int, default=None)
+    b.add_argument("--scene", choices=["n5", "n7"], default="n7",
+                   help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")
     return parser
 
 
@@ -440,7 +442,8 @@ def cmd_export(args) -> int:
 
 def cmd_bench(args) -> int:
     from mspackings.workflows import bench
-    return bench.main([args.what] + ([] if args.trials is None else ["--trials", str(args.trials)]))
+    return bench.main([args.what, "--scene", args.scene]
+                      + ([] if args.trials is None else ["--trials", str(args.trials)]))
 
 
 def main(argv=None) -> int:
