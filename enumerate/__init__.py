@@ -3,7 +3,8 @@
 The engine turns a :class:`Scene` and a seed into relaxed packings (MODEL.md): uniform random
 starts (:func:`random_start`), damped dynamics to the force threshold (:func:`relax`), and
 reproducible batches of trials (:func:`run_trials`); the vibrated-bed protocol
-(:class:`Vibrated`, :func:`run_chain`).
+(:class:`Vibrated`, :func:`run_chain`); the hard-disk limit's vertices and the walk over them
+(:func:`seed_vertex`, :func:`trace_edge`, :class:`Walker`, :func:`walk`).
 """
 
 from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, zero_tolerance
@@ -11,6 +12,11 @@ from ._relax import (TIME_STEP_FRACTION, Deposition, Relaxed, TimeStepError, Tri
                      relax, run_trials, time_step)
 from ._scene import START_COVERAGE, Scene, fmax_floor
 from ._start import StartError, acceptance_rate, random_start, trial_rng
+from ._trace import trace_edge_compiled
+from ._vertices import (FORCE_TOL, GAP_TOL, MATCH_TOL, DeadEnd, Edge, Trace, Vertex, Walk, Walker,
+                        classify_vertex, constraint_labels, constraints, default_ceiling,
+                        deposit_hard, seed_from_packing, seed_vertex, trace_edge, vertex_forces,
+                        vertex_from_positions, walk)
 from ._vibrate import STANDARD_GRAVITY, Vibrated, run_chain, run_vibrated, vibrate_cycle
 
 __all__ = [
@@ -19,5 +25,9 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
+    "Vertex", "Edge", "Trace", "DeadEnd", "Walk", "Walker", "walk", "trace_edge",
+    "trace_edge_compiled", "seed_vertex", "deposit_hard", "seed_from_packing", "vertex_from_positions",
+    "vertex_forces", "classify_vertex", "constraints", "constraint_labels", "default_ceiling",
+    "GAP_TOL", "FORCE_TOL", "MATCH_TOL",
     "Vibrated", "vibrate_cycle", "run_chain", "run_vibrated", "STANDARD_GRAVITY",
 ]

@@ -21,7 +21,9 @@ search over vertices along all edges.
 Decisions:
 
 * Forces within ``FORCE_TOL`` (relative to the largest) of zero make a vertex *marginal*: it is
-  counted separately and never MS (a disk on the floor at a wall carries zero wall force).
+  counted separately and never MS (a disk on the floor at a wall carries zero wall force). The
+  exploration carries marginal vertices to the soft scene all the same: there the soft disks
+  decide (the ``explore`` command).
 * A vertex with an active ceiling is of kind ``"ceiling"``, never MS, and is walked like any other.
 * The ceiling defaults to the sum of the diameters plus one: above any stack of the disks.
 * With ``mirror=True`` (the default) a configuration and its mirror image ``x -> width - x`` are
@@ -36,17 +38,18 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections import deque
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
+from ._jit import jit
 from ._scene import Scene
 
-__all__ = ["Vertex", "Edge", "Trace", "DeadEnd", "Walk", "constraint_labels", "constraints",
-           "vertex_forces", "classify_vertex", "vertex_from_positions", "seed_vertex",
-           "trace_edge", "walk", "default_ceiling", "GAP_TOL", "FORCE_TOL", "MATCH_TOL"]
+__all__ = ["Vertex", "Edge", "Trace", "DeadEnd", "Walk", "Walker", "constraint_labels",
+           "constraints", "vertex_forces", "classify_vertex", "vertex_from_positions",
+           "seed_vertex", "deposit_hard", "seed_from_packing", "trace_edge", "walk",
+           "default_ceiling", "GAP_TOL", "FORCE_TOL", "MATCH_TOL"]
 
 #: A gap below this (in units of sigma_s) counts as a contact: it is 1e4 times the Newton residual
 #: and far below any gap a soft-disk packing resolves (overlaps there are of order gamma).
@@ -363,6 +366,24 @@ def seed_vertex(scene: Scene, x=None, order=None, ceiling: float | None = None):
     Returns
     -------
     Vertex
+
+    Raises
+    ------
+    RuntimeError
+        When the landing is degenerate (more than ``2n`` constraints close, as for equal disks
+        filling the width exactly); :func:`deposit_hard` gives that configuration.
+    """
+    pos, active = deposit_hard(scene, x, order, ceiling)
+    vertex = vertex_from_positions(scene, pos, active, ceiling)
+    if vertex is None:
+        raise RuntimeError("deposition gave a degenerate configuration; try other x")
+    return vertex
+
+
+def deposit_hard(scene: Scene, x=None, order=None, ceiling: float | None = None):
+    """Positions (n, 2) and the ``2n`` constraints of :func:`seed_vertex`'s deposition, unsolved.
+
+    The configuration is returned even when it is degenerate (see :func:`seed_vertex`).
     """
     geom = _geometry(scene, ceiling)
     n = scene.n
@@ -378,10 +399,40 @@ def seed_vertex(scene: Scene, x=None, order=None, ceiling: float | None = None):
         pos[disk] = centre
         placed.append(disk)
         active.extend(int(c) for c in contacts)
-    vertex = vertex_from_positions(scene, pos, active, ceiling)
-    if vertex is None:
-        raise RuntimeError("deposition gave a degenerate configuration; try other x")
-    return vertex
+    return pos, active
+
+
+def seed_from_packing(scene: Scene, positions, ceiling: float | None = None):
+    """A vertex near a packing (e.g. a soft MS packing a trial found), or None.
+
+    The constraints of the packing are ranked by their gap, smallest (most overlapped) first;
+    the first ``2n`` of them with independent gradients are solved for by Newton from the
+    packing's positions. The result is returned when it is a non-degenerate vertex (feasible,
+    every other gap open); a walk from it then reaches every vertex of its connected part of the
+    1-skeleton, whatever its own kind.
+
+    Parameters
+    ----------
+    scene : Scene
+    positions : array_like, shape (n, 2)
+    ceiling : float or None
+
+    Returns
+    -------
+    Vertex or None
+    """
+    geom = _geometry(scene, ceiling)
+    x = np.asarray(positions, dtype=float).ravel()
+    gaps, jac = geom.evaluate(x)
+    chosen = []
+    for k in np.argsort(gaps, kind="stable"):
+        rows = jac[chosen + [int(k)]]
+        sv = np.linalg.svd(rows, compute_uv=False)
+        if sv[-1] > RANK_TOL * sv[0] and sv[-1] > 1e-3:
+            chosen.append(int(k))
+        if len(chosen) == 2 * scene.n:
+            return vertex_from_positions(scene, positions, chosen, ceiling)
+    return None
 
 
 # --- edges ----------------------------------------------------------------------------------
@@ -522,6 +573,11 @@ class DeadEnd:
     dropped: int
     trace: Trace
 
+    @property
+    def status(self) -> str:
+        """``"failed"`` or ``"degenerate"`` (a seed or a trace ending where more than 2n close)."""
+        return "failed" if self.trace.status == "failed" else "degenerate"
+
 
 @dataclass(frozen=True, eq=False)
 class Walk:
@@ -555,23 +611,41 @@ class Walk:
 
 
 def _matches(scene, target, query, mirror):
-    """All (perm, mirrored) with ``transform(query)[i] == target[perm[i]]`` within MATCH_TOL."""
+    """All (perm, mirrored) with ``transform(query)[i] == target[perm[i]]`` within MATCH_TOL.
+
+    Disks of a configuration are at least a small diameter apart, far more than MATCH_TOL, so a
+    disk has at most one partner within it: each query disk takes the first target disk of its
+    species within MATCH_TOL, and a match is a permutation (no target taken twice).
+    """
     found = []
+    target = np.ascontiguousarray(target, dtype=np.float64)
+    query = np.ascontiguousarray(query, dtype=np.float64)
     for mirrored in ((False, True) if mirror else (False,)):
-        q = np.array(query, dtype=float)
-        if mirrored:
-            q[:, 0] = scene.width - q[:, 0]
         perm = np.empty(scene.n, dtype=np.intp)
-        for s in np.unique(scene.species):
-            idx = np.flatnonzero(scene.species == s)
-            cost = ((q[idx, None, :] - target[None, idx, :]) ** 2).sum(-1)
-            rows, cols = linear_sum_assignment(cost)
-            if cost[rows, cols].max() > MATCH_TOL**2:
-                break
-            perm[idx[rows]] = idx[cols]
-        else:
+        if _match_kernel(target, query, scene.species, float(scene.width), mirrored,
+                         MATCH_TOL**2, perm):
             found.append((perm, mirrored))
     return found
+
+
+@jit
+def _match_kernel(target, query, species, width, mirrored, tol2, perm):
+    n = query.shape[0]
+    taken = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        qx = width - query[i, 0] if mirrored else query[i, 0]
+        qy = query[i, 1]
+        perm[i] = -1
+        for j in range(n):
+            if species[j] == species[i] and not taken[j]:
+                dx, dy = qx - target[j, 0], qy - target[j, 1]
+                if dx * dx + dy * dy <= tol2:
+                    perm[i] = j
+                    taken[j] = True
+                    break
+        if perm[i] < 0:
+            return False
+    return True
 
 
 def _signature(geom, active, mirror):
@@ -588,8 +662,171 @@ def _signature(geom, active, mirror):
     return tuple(sorted(names))
 
 
+class Walker:
+    """The state of a breadth-first walk, advanced one vertex at a time.
+
+    Vertices get ids in the order they are found; vertex ``a`` is *processed* by tracing each of
+    its active constraints in index order, skipping those already traced (from either end, or as
+    the image of a traced one under a symmetry of the vertex). Processing vertices strictly in
+    id order makes the result a function of the seeds alone: traces may be computed ahead, in
+    any order and on any machine (:func:`trace_edge` is a pure function), and merged here.
+
+    Parameters
+    ----------
+    scene : Scene
+    ceiling : float or None
+        ``None`` gives :func:`default_ceiling`.
+    mirror : bool
+        Whether a configuration and its mirror image are one vertex.
+    """
+
+    def __init__(self, scene: Scene, ceiling: float | None = None, mirror: bool = True):
+        self.scene, self.mirror = scene, bool(mirror)
+        self.geometry = _geometry(scene, ceiling)
+        self.ceiling = self.geometry.ceiling
+        self.vertices: list = []
+        self.edges: list = []
+        self.dead_ends: list = []     # DeadEnd, in the order they were met
+        self.next_vertex = 0          # vertices below it are processed
+        self.n_traces = 0
+        self._symmetries: list = []
+        self._traced: list = []       # per vertex: constraint -> edge id or dead-end status
+        self._buckets: dict = {}
+        self.kind_counts = Counter()  # vertices found, by kind
+
+    @property
+    def degenerate(self) -> list:
+        """Dead ends at degenerate points (seeds with source -1 included)."""
+        return [d for d in self.dead_ends if d.status == "degenerate"]
+
+    @property
+    def failed(self) -> list:
+        """Traces that failed."""
+        return [d for d in self.dead_ends if d.status == "failed"]
+
+    @property
+    def closed(self) -> bool:
+        """Every edge of every vertex found is traced."""
+        return self.next_vertex == len(self.vertices)
+
+    def find(self, vertex):
+        """(id, table mapping its constraint indices to the stored vertex's), or None."""
+        for vid in self._buckets.get(_signature(self.geometry, vertex.active, self.mirror), ()):
+            if abs(self.vertices[vid].energy - vertex.energy) > 1e-6:
+                continue
+            for perm, mirrored in _matches(self.scene, self.vertices[vid].positions,
+                                           vertex.positions, self.mirror):
+                return vid, self.geometry.relabel(perm, mirrored)
+        return None
+
+    def _add(self, vertex) -> int:
+        vid = len(self.vertices)
+        self.vertices.append(vertex)
+        self.kind_counts[vertex.kind] += 1
+        self._symmetries.append([self.geometry.relabel(p, m) for p, m in
+                                 _matches(self.scene, vertex.positions, vertex.positions, self.mirror)])
+        self._traced.append({})
+        self._buckets.setdefault(_signature(self.geometry, vertex.active, self.mirror), []).append(vid)
+        return vid
+
+    def _mark(self, vid, k, outcome):
+        for table in self._symmetries[vid]:
+            self._traced[vid].setdefault(int(table[k]), outcome)
+
+    def add_seed(self, vertex) -> int:
+        """Add a start vertex (re-solved with this walk's ceiling) unless known; its id.
+
+        Raises ValueError when it is not a vertex with this ceiling.
+        """
+        solved = vertex_from_positions(self.scene, vertex.positions, vertex.active, self.ceiling)
+        if solved is None:
+            raise ValueError("a seed is not a vertex with this ceiling")
+        hit = self.find(solved)
+        return self._add(solved) if hit is None else hit[0]
+
+    def pending(self, vid: int) -> list:
+        """Active constraints of vertex ``vid`` not traced yet (now; merging may trace more)."""
+        traced = self._traced[vid]
+        return [k for k in self.vertices[vid].active if k not in traced]
+
+    def process(self, traces=None, tracer=None, max_vertices: int | None = None) -> bool:
+        """Process vertex ``next_vertex``: merge a trace of each of its untraced constraints.
+
+        ``traces`` maps a constraint to a trace computed ahead (any order); missing ones are
+        computed with ``tracer(scene, vertex, drop, ceiling)`` (default :func:`trace_edge`).
+        Returns False, leaving the vertex unprocessed, when a new vertex would make more than
+        ``max_vertices``; vertices found before that stay.
+        """
+        a = self.next_vertex
+        tracer = tracer or trace_edge
+        traces = traces or {}
+        for k in self.vertices[a].active:
+            if k in self._traced[a]:
+                continue
+            trace = traces.get(k)
+            if trace is None:
+                trace = tracer(self.scene, self.vertices[a], k, self.ceiling)
+            self.n_traces += 1
+            if not self._merge(a, k, trace, max_vertices):
+                return False
+        self.next_vertex = a + 1
+        return True
+
+    def _merge(self, a, k, trace, max_vertices):
+        if trace.status != "vertex":
+            self.dead_ends.append(DeadEnd(a, k, trace))
+            self._mark(a, k, trace.status)
+            return True
+        hit = self.find(trace.vertex)
+        if hit is None:
+            if max_vertices is not None and len(self.vertices) >= max_vertices:
+                return False
+            b, table = self._add(trace.vertex), np.arange(self.geometry.size)
+        else:
+            b, table = hit
+        added = int(table[trace.added])
+        if sorted(int(table[c]) for c in trace.vertex.active) != list(self.vertices[b].active):
+            self.dead_ends.append(DeadEnd(a, k, trace))
+            self._mark(a, k, "degenerate")
+            return True
+        outcome = self._traced[b].get(added, len(self.edges))
+        self._mark(a, k, outcome)
+        self._mark(b, added, outcome)
+        if outcome == len(self.edges):
+            self.edges.append(Edge(a, int(k), b, added, trace.length))
+        return True
+
+    def restore_edge(self, edge: Edge):
+        """Re-enter an edge traced before (a resumed walk)."""
+        self._mark(edge.source, edge.dropped, len(self.edges))
+        self._mark(edge.target, edge.added, len(self.edges))
+        self.edges.append(edge)
+
+    def restore_dead_end(self, dead: DeadEnd):
+        """Re-enter a dead end recorded before (a resumed walk)."""
+        self.dead_ends.append(dead)
+        if dead.source >= 0:
+            self._mark(dead.source, dead.dropped, dead.status)
+
+    def add_degenerate_seed(self, positions, reason: str = "degenerate seed"):
+        """Record a start that is no vertex (more than 2n constraints close): a dead end with
+        source -1, kept so that its soft relaxation can still be tried."""
+        positions = np.array(positions, dtype=float).reshape(-1, 2)
+        self.dead_ends.append(DeadEnd(-1, -1, Trace("degenerate", None, None, positions, 0.0, 0,
+                                                    reason)))
+
+    def restore_vertex(self, vertex) -> int:
+        """Re-enter a vertex found before, in id order (a resumed walk)."""
+        return self._add(vertex)
+
+    def result(self, seconds: float = math.nan) -> Walk:
+        """The walk so far as a frozen :class:`Walk`."""
+        return Walk(self.scene, self.ceiling, self.mirror, tuple(self.vertices), tuple(self.edges),
+                    tuple(self.degenerate), tuple(self.failed), self.closed, self.n_traces, seconds)
+
+
 def walk(scene: Scene, seeds, ceiling: float | None = None, mirror: bool = True,
-         max_vertices: int = 20000) -> Walk:
+         max_vertices: int = 20000, tracer=None) -> Walk:
     """Breadth-first search over vertices along every edge, from the seed vertices.
 
     Parameters
@@ -603,6 +840,8 @@ def walk(scene: Scene, seeds, ceiling: float | None = None, mirror: bool = True,
         Whether a configuration and its mirror image are one vertex.
     max_vertices : int
         The walk stops (``closed`` False) when a new vertex would exceed this.
+    tracer : callable or None
+        ``tracer(scene, vertex, drop, ceiling) -> Trace``; default :func:`trace_edge`.
 
     Returns
     -------
@@ -611,68 +850,9 @@ def walk(scene: Scene, seeds, ceiling: float | None = None, mirror: bool = True,
         failed dead ends, and whether every edge of every vertex was traced.
     """
     start = time.perf_counter()
-    geom = _geometry(scene, ceiling)
-    vertices, symmetries, traced, buckets = [], [], [], {}
-    edges, degenerate, failed, queue = [], [], [], deque()
-    n_traces, truncated = 0, False
-
-    def find(vertex):
-        """(id, table mapping its constraint indices to the stored vertex's) or None."""
-        for vid in buckets.get(_signature(geom, vertex.active, mirror), ()):
-            if abs(vertices[vid].energy - vertex.energy) > 1e-6:
-                continue
-            for perm, mirrored in _matches(scene, vertices[vid].positions, vertex.positions, mirror):
-                return vid, geom.relabel(perm, mirrored)
-        return None
-
-    def add(vertex):
-        vid = len(vertices)
-        vertices.append(vertex)
-        symmetries.append([geom.relabel(p, m) for p, m in
-                           _matches(scene, vertex.positions, vertex.positions, mirror)])
-        traced.append({})
-        buckets.setdefault(_signature(geom, vertex.active, mirror), []).append(vid)
-        queue.append(vid)
-        return vid
-
-    def mark(vid, k, outcome):
-        for table in symmetries[vid]:
-            traced[vid].setdefault(int(table[k]), outcome)
-
+    walker = Walker(scene, ceiling, mirror)
     for seed in seeds:
-        vertex = vertex_from_positions(scene, seed.positions, seed.active, geom.ceiling)
-        if vertex is None:
-            raise ValueError("a seed is not a vertex with this ceiling")
-        if find(vertex) is None:
-            add(vertex)
-    while queue and not truncated:
-        a = queue.popleft()
-        for k in vertices[a].active:
-            if k in traced[a]:
-                continue
-            trace = trace_edge(scene, vertices[a], k, geom.ceiling)
-            n_traces += 1
-            if trace.status != "vertex":
-                (failed if trace.status == "failed" else degenerate).append(DeadEnd(a, k, trace))
-                mark(a, k, trace.status)
-                continue
-            hit = find(trace.vertex)
-            if hit is None:
-                if len(vertices) >= max_vertices:
-                    truncated = True
-                    break
-                b, table = add(trace.vertex), np.arange(geom.size)
-            else:
-                b, table = hit
-            added = int(table[trace.added])
-            if sorted(int(table[c]) for c in trace.vertex.active) != list(vertices[b].active):
-                degenerate.append(DeadEnd(a, k, trace))
-                mark(a, k, "degenerate")
-                continue
-            outcome = traced[b].get(added, len(edges))
-            mark(a, k, outcome)
-            mark(b, added, outcome)
-            if outcome == len(edges):
-                edges.append(Edge(a, int(k), b, added, trace.length))
-    return Walk(scene, geom.ceiling, mirror, tuple(vertices), tuple(edges), tuple(degenerate),
-                tuple(failed), not truncated and not queue, n_traces, time.perf_counter() - start)
+        walker.add_seed(seed)
+    while not walker.closed and walker.process(tracer=tracer, max_vertices=max_vertices):
+        pass
+    return walker.result(time.perf_counter() - start)

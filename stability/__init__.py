@@ -2,12 +2,14 @@
 
 :func:`analyze` decides whether a relaxed packing is mechanically stable (MODEL.md) and gives
 its spectrum over the non-rattlers; :func:`same_spectrum` and :class:`SpectrumIndex` identify
-states by that spectrum; :func:`stiffness_threshold` follows a packing in gamma to its gamma*.
+states by that spectrum; :func:`stiffness_threshold` follows a packing in gamma to its gamma*; :func:`soften` carries a
+hard-disk vertex to the scene's gamma and :func:`escape_moves` looks for neighbouring states.
 """
 
 from ._analysis import (FORCE_SLACK, RATTLER_WEIGHT, WALLS, ZERO_TOLERANCE_EPS,
                         ZERO_TOLERANCE_GAMMA, Analysis, analyze, contacts, dynamical_matrix,
                         hessian, zero_tolerance)
+from ._carry import ESCAPE_AMPLITUDES, ESCAPE_MODES, escape_moves, soften
 from ._spectrum import SPECTRUM_TOLERANCE, SpectrumIndex, same_spectrum
 from ._stiffness import (BISECTION_TOLERANCE, MAX_LOG_STEP, REARRANGEMENT, StiffnessPath,
                          stiffness_threshold)
@@ -16,5 +18,6 @@ __all__ = [
     "hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance", "WALLS",
     "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK",
     "same_spectrum", "SpectrumIndex", "SPECTRUM_TOLERANCE",
+    "soften", "escape_moves", "ESCAPE_MODES", "ESCAPE_AMPLITUDES",
     "stiffness_threshold", "StiffnessPath", "MAX_LOG_STEP", "BISECTION_TOLERANCE", "REARRANGEMENT",
 ]

@@ -28,3 +28,24 @@ def ms_packing_n7():
         if a.stable and not a.rattlers.any():
             return scene, trials.positions[k].copy()
     raise AssertionError("no rattler-free MS packing in 40 trials")
+
+
+@pytest.fixture(scope="session")
+def env(tmp_path_factory):
+    """Environment for subprocesses and local workers: one on-disk kernel cache for the session
+    (compiled once, loaded by every worker and subprocess)."""
+    cache = tmp_path_factory.mktemp("numba-cache")
+    os.environ["MSPACKINGS_NUMBA_CACHE"] = "1"
+    os.environ["NUMBA_CACHE_DIR"] = str(cache)
+    out = dict(os.environ)
+    out.pop("MSPACKINGS_KILL_AT", None)
+    return out
+
+
+@pytest.fixture(scope="module")
+def client(env):
+    """A local cluster of two single-threaded worker processes, shared by a test module."""
+    from distributed import Client, LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as c:
+        yield c

@@ -19,36 +19,11 @@ from mspackings.stability import same_spectrum
 from mspackings.workflows import FORMAT, StoreError, open_catalog, run_campaign
 from mspackings.workflows._store import store_lock
 
+from clitools import cli
+
 SCENE = Scene(n=3, width=2.65)
 CLI_SCENE = ["--n", "3", "--width", "2.65"]
 SEED = 5
-
-
-@pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    """Environment for subprocesses and local workers: a shared on-disk kernel cache."""
-    cache = tmp_path_factory.mktemp("numba-cache")
-    os.environ["MSPACKINGS_NUMBA_CACHE"] = "1"
-    os.environ["NUMBA_CACHE_DIR"] = str(cache)
-    out = dict(os.environ)
-    out.pop("MSPACKINGS_KILL_AT", None)
-    return out
-
-
-@pytest.fixture(scope="module")
-def client(env):
-    from distributed import Client, LocalCluster
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as c:
-        yield c
-
-
-def cli(*args, env, check=None, **kw):
-    exe = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())"]
-    proc = subprocess.run(exe + list(args), env=env, capture_output=True, text=True, timeout=300, **kw)
-    if check is not None:
-        assert proc.returncode == check, proc.stderr
-    return proc
 
 
 def catalog_arrays(path):

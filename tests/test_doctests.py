@@ -14,6 +14,7 @@ MODULES = [
     "mspackings.graphs._distance",
     "mspackings.graphs._network",
     "mspackings.graphs._queries",
+    "mspackings.graphs._transitions",
 ]
 
 

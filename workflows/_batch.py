@@ -11,7 +11,7 @@ from mspackings.enumerate import Deposition, Scene, Trials, Vibrated, run_chain,
 from mspackings.graphs import contacts_key
 from mspackings.stability import analyze
 
-__all__ = ["BatchResult", "run_batch", "ChainPart", "run_chain_part", "join_parts"]
+__all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part", "join_parts"]
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,18 @@ class BatchResult:
         return int(self.converged.size)
 
 
+def classify_packing(scene_obj, positions, mirror):
+    """(stable, rattlers (n,), eigenvalues (2n,) NaN-padded, network key or "") of a packing."""
+    analysis = analyze(scene_obj, positions)
+    eigenvalues = np.full(2 * scene_obj.n, np.nan)
+    if not analysis.stable:
+        return False, analysis.rattlers, eigenvalues, ""
+    eigenvalues[:analysis.eigenvalues.size] = analysis.eigenvalues
+    key = contacts_key(scene_obj.species, analysis.rattlers, analysis.pair_contacts,
+                       analysis.wall_contacts, mirror=mirror)
+    return True, analysis.rattlers, eigenvalues, key
+
+
 def _classify(scene_obj, trials, mirror):
     """Stability, spectrum, rattlers and network key of each converged trial."""
     b, n = trials.trial.size, scene_obj.n
@@ -42,15 +54,9 @@ def _classify(scene_obj, trials, mirror):
     eigenvalues = np.full((b, 2 * n), np.nan)
     keys = [""] * b
     for row in range(b):
-        if not trials.converged[row]:
-            continue
-        analysis = analyze(scene_obj, trials.positions[row])
-        rattlers[row] = analysis.rattlers
-        if analysis.stable:
-            stable[row] = True
-            eigenvalues[row, :analysis.eigenvalues.size] = analysis.eigenvalues
-            keys[row] = contacts_key(scene_obj.species, analysis.rattlers, analysis.pair_contacts,
-                                     analysis.wall_contacts, mirror=mirror)
+        if trials.converged[row]:
+            stable[row], rattlers[row], eigenvalues[row], keys[row] = classify_packing(
+                scene_obj, trials.positions[row], mirror)
     return stable, rattlers, eigenvalues, tuple(keys)
 
 

@@ -73,13 +73,16 @@ class CampaignResult:
     commit_seconds: float
     identity_disagreements: int
     spread_violations: int
+    #: states this catalog's trials found that its exploration did not (0 without exploration)
+    sampled_only: tuple = ()
 
     @property
     def trials_per_second(self) -> float:
         return self.trials_this_run / self.run_seconds if self.run_seconds > 0 else math.nan
 
     def to_dict(self) -> dict:
-        return {**asdict(self), "trials_per_second": self.trials_per_second}
+        return {**asdict(self), "sampled_only": list(self.sampled_only),
+                "trials_per_second": self.trials_per_second}
 
 
 def _check_int(name, value, low):
@@ -219,7 +222,9 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
                 graph_key=stored.states["graph_key"], trial_state=stored.trials["state"],
                 trial_distance=stored.trials["distance"],
                 disagreements=attrs["identity_disagreements"]["trials"],
-                violations=attrs["spread_violations"]["trials"], mirror=mirror)
+                violations=attrs["spread_violations"]["trials"], mirror=mirror,
+                explored=stored.states["explored"], gamma_star=stored.states["gamma_star"],
+                explored_disagreements=attrs.get("explore", {}).get("disagreements", []))
             wall_before = float(attrs["wall_seconds"])
             chain_starts = (stored.commits["chain_positions"][-1]
                             if "chain_positions" in stored.commits and attrs["n_commits"] else None)
@@ -374,7 +379,8 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         str(writer.path), stopped, catalog.saturated(factor), catalog.trials_done,
         catalog.n_states, catalog.last_new_trial, catalog.ms_trials, run.wall_before + elapsed,
         elapsed, catalog.trials_done - first_trial, merge_seconds, commit_seconds,
-        len(catalog.disagreements), len(catalog.violations))
+        len(catalog.disagreements), len(catalog.violations),
+        tuple(catalog.sampled_only()) if any(catalog.explored) else ())
 
 
 class _BatchPlan:

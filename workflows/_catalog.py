@@ -46,6 +46,9 @@ class Catalog:
         self.first_trial: list[int] = []
         self.graph_key: list[str] = []
         self.spread: list[float] = []
+        self.explored: list[bool] = []  # found by exploration
+        self.gamma_star: list[float] = []  # NaN until computed
+        self.explored_disagreements: list[int] = []  # explored states whose key differs
         self.trial_state: list[int] = []
         self.trial_distance: list[float] = []
         self.last_new_trial = -1
@@ -69,8 +72,11 @@ class Catalog:
         return sum(1 for c in self.count if c == 1)
 
     def saturated(self, factor: float) -> bool:
-        """MODEL.md: trials_done >= factor * (last_new_trial + 1), with at least one state."""
-        return self.n_states > 0 and self.trials_done >= factor * (self.last_new_trial + 1)
+        """trials_done >= factor * (last_new_trial + 1), with at least one state sampled.
+
+        States from exploration alone do not count: the rule is about sampling.
+        """
+        return self.last_new_trial >= 0 and self.trials_done >= factor * (self.last_new_trial + 1)
 
     # --- merging -------------------------------------------------------------------------
     def _distance(self, state, positions, rattlers, mirror=None) -> float:
@@ -97,17 +103,39 @@ class Catalog:
                 return state, d, -1
         return -1, np.nan, candidates[0] if candidates else -1
 
-    def _add_state(self, trial, positions, rattlers, eigenvalues, key):
+    def _add_state(self, trial, positions, rattlers, eigenvalues, key, explored=False):
         self.index.add(eigenvalues)
         self.positions.append(np.array(positions, dtype=np.float64))
         self.rattlers.append(np.array(rattlers, dtype=bool))
         self.eigenvalues.append(np.array(eigenvalues, dtype=np.float64))
-        self.count.append(1)
+        self.count.append(0 if explored else 1)
         self.first_trial.append(trial)
         self.graph_key.append(key)
         self.spread.append(0.0)
-        self.last_new_trial = trial
+        self.explored.append(bool(explored))
+        self.gamma_star.append(np.nan)
+        if not explored:
+            self.last_new_trial = trial
         return self.n_states - 1
+
+    def add_explored(self, positions, rattlers, eigenvalues, key) -> tuple[int, bool]:
+        """Add an MS packing found by exploration: (its state, whether the state is new).
+
+        It joins a known state by the same rule as a trial (the state is then marked explored)
+        or founds one with no first trial and a count of 0. A key other than the joined state's
+        is recorded in ``explored_disagreements``.
+        """
+        state, _, _ = self._match(positions, rattlers, eigenvalues)
+        if state >= 0:
+            if key != self.graph_key[state]:
+                self.explored_disagreements.append(state)
+            self.explored[state] = True
+            return state, False
+        return self._add_state(-1, positions, rattlers, eigenvalues, key, explored=True), True
+
+    def sampled_only(self) -> list[int]:
+        """States that trials found and exploration did not (evidence of an incomplete walk)."""
+        return [s for s in range(self.n_states) if self.count[s] > 0 and not self.explored[s]]
 
     def merge_trial(self, trial, converged, stable, positions, rattlers, eigenvalues, key):
         """Merge one trial; must be called for trial == trials_done (strict order)."""
@@ -131,6 +159,9 @@ class Catalog:
             self.trial_state.append(state)
             self.trial_distance.append(0.0)
             return
+        if self.count[state] == 0:  # an explored state, sampled for the first time
+            self.first_trial[state] = trial
+            self.last_new_trial = trial
         self.count[state] += 1
         if key != self.graph_key[state]:
             self.disagreements.append(trial)
@@ -163,8 +194,12 @@ class Catalog:
     @classmethod
     def from_arrays(cls, scene, *, positions, rattlers, eigenvalues, first_trial, graph_key,
                     trial_state, trial_distance, disagreements=(), violations=(), mirror=True,
-                    tolerance=SPECTRUM_TOLERANCE) -> "Catalog":
-        """Rebuild a catalog from stored arrays; counts and spreads come from the per-trial log."""
+                    tolerance=SPECTRUM_TOLERANCE, explored=None, gamma_star=None,
+                    explored_disagreements=()) -> "Catalog":
+        """Rebuild a catalog from stored arrays; counts and spreads come from the per-trial log.
+
+        ``explored`` and ``gamma_star`` default to False and NaN (stores made before exploration).
+        """
         cat = cls(scene, mirror=mirror, tolerance=tolerance)
         s = len(first_trial)
         for lam in eigenvalues:
@@ -179,6 +214,11 @@ class Catalog:
         cat.spread = spread.tolist()
         cat.trial_state = np.asarray(trial_state, dtype=np.int64).tolist()
         cat.trial_distance = np.asarray(trial_distance, dtype=np.float64).tolist()
+        cat.explored = ([False] * s if explored is None else
+                        np.asarray(explored, dtype=bool).tolist())
+        cat.gamma_star = ([np.nan] * s if gamma_star is None else
+                          np.asarray(gamma_star, dtype=np.float64).tolist())
+        cat.explored_disagreements = [int(k) for k in explored_disagreements]
         cat.last_new_trial = max(cat.first_trial) if s else -1
         cat.disagreements = [int(t) for t in disagreements]
         cat.violations = [int(t) for t in violations]

@@ -308,6 +308,7 @@ class _MeasuredCatalog:
         self.eigenvalues = [np.full(2 * scene.n, np.nan)] * s
         self.first_trial, self.graph_key = list(first_trial), list(keys)
         self.count, self.spread = count.tolist(), spread.tolist()
+        self.explored, self.gamma_star = [False] * s, [np.nan] * s
 
 
 def export_packings(store, file, *, position_noise: float = 0.0, seed: int = 0) -> int:

@@ -18,14 +18,16 @@ from ._catalog import UNWRITTEN, counts_and_spreads
 
 __all__ = ["FORMAT", "RULES_REVISION", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore"]
 
-FORMAT = "mspackings-catalog/2"
-#: Formats this version reads: /1 is /2 without the protocol-specific arrays (README).
-READABLE_FORMATS = ("mspackings-catalog/1", FORMAT)
+FORMAT = "mspackings-catalog/3"
+#: Formats this version reads: /1 is /2 without the protocol-specific arrays, /2 is /3 without
+#: ``states/explored``, ``states/gamma_star`` and the ``explore/`` group (README).
+READABLE_FORMATS = ("mspackings-catalog/1", "mspackings-catalog/2", FORMAT)
 #: Revision of the rules a store's trials were made and merged under (engine and catalog). 2: the
 #: Newton finish only at a minimum, mirror images apart with mirror off, a continuous vibrated
 #: floor. A store of another revision is read as usual but not resumed (two rules in one log).
 RULES_REVISION = 2
 STATE_CHUNK = 1024
+VERTEX_CHUNK = 16384
 TRIAL_CHUNK = 65536
 COMMIT_CHUNK = 4096
 #: Environment variable for tests: "<point>:<k>" kills the process at the k-th commit
@@ -46,6 +48,7 @@ class StoredCatalog:
     states: dict
     trials: dict
     commits: dict
+    explore: dict = None  # format /3: the walk's vertices, edges and dead ends; else empty
 
 
 def _check_path(path) -> Path:
@@ -66,7 +69,7 @@ def _read_attrs(p: Path) -> dict:
     if attrs.get("format") not in READABLE_FORMATS:
         raise StoreError(f"{str(p)!r} has format {attrs.get('format')!r}; this version reads "
                          f"{' and '.join(map(repr, READABLE_FORMATS))} only")
-    _check_schema(p, group)
+    _check_schema(p, group, attrs["format"])
     return attrs
 
 
@@ -76,11 +79,46 @@ REQUIRED_ARRAYS = {
     "trials": ("state", "distance"),
     "commits": ("trials_done", "n_states", "wall_seconds"),
 }
+#: What format /3 adds: where states came from, their gamma*, and the walk over vertices.
+EXPLORE_ARRAYS = {
+    "states": ("explored", "gamma_star"),
+    "explore": ("vertex_positions", "vertex_active", "vertex_forces", "vertex_kind",
+                "vertex_energy", "vertex_state", "edges", "edge_length", "dead_ends",
+                "dead_end_positions", "dead_end_state"),
+}
+#: Vertex kinds as stored in ``explore/vertex_kind``.
+VERTEX_KINDS = ("ms", "marginal", "unstable", "ceiling")
+#: Dead-end statuses as stored in the third column of ``explore/dead_ends``.
+DEAD_END_STATUS = ("degenerate", "failed")
+#: ``explore/vertex_state`` of a vertex not carried to the soft scene (or not MS/marginal).
+NOT_CARRIED = -1
+#: ``explore/vertex_state`` of a carried vertex whose soft packing is not MS.
+CARRIED_NOT_MS = -2
+#: An empty exploration: what ``attrs["explore"]`` holds before any walk.
+EMPTY_EXPLORATION = {"n_vertices": 0, "n_edges": 0, "n_dead_ends": 0, "vertices_done": 0,
+                     "n_carried": 0, "closed": False, "stage": "none", "seeds": 0,
+                     "wall_seconds": 0.0, "traces": 0}
 
 
-def _check_schema(p: Path, group):
+def _explore_rows(name: str, explore: dict) -> int:
+    """Committed rows of one ``explore/`` array under the ``explore`` attribute's counts."""
+    if name.startswith("vertex_"):
+        return explore["n_vertices"]
+    return explore["n_dead_ends"] if name.startswith("dead_end") else explore["n_edges"]
+
+
+def _required(fmt: str) -> dict:
+    if fmt != FORMAT:
+        return REQUIRED_ARRAYS
+    out = {sub: tuple(names) for sub, names in REQUIRED_ARRAYS.items()}
+    for sub, names in EXPLORE_ARRAYS.items():
+        out[sub] = out.get(sub, ()) + names
+    return out
+
+
+def _check_schema(p: Path, group, fmt: str = FORMAT):
     """A StoreError naming the first group or array a damaged store lacks."""
-    for sub, names in REQUIRED_ARRAYS.items():
+    for sub, names in _required(fmt).items():
         try:
             arrays = {name for name, _ in group[sub].arrays()}
         except (KeyError, AttributeError, TypeError):  # missing, or an array where a group belongs
@@ -123,7 +161,18 @@ def open_catalog(path) -> StoredCatalog:
     # counts and spreads follow from the per-trial log, which a commit writes before its
     # attributes; the stored columns may run ahead of the commit point after a kill
     states["count"], states["spread"] = counts_and_spreads(trials["state"], trials["distance"], s)
-    return StoredCatalog(str(p), attrs, states, trials, cut("commits", c))
+    if "explored" not in states:  # formats /1 and /2
+        states["explored"] = np.zeros(s, dtype=bool)
+        states["gamma_star"] = np.full(s, np.nan)
+    # where each state came from: 1 explored only, 2 sampled only, 3 both
+    states["origin"] = (states["explored"].astype(np.int8)
+                        + 2 * (states["count"] > 0).astype(np.int8))
+    explore = {}
+    if attrs["format"] == FORMAT:
+        e = {**EMPTY_EXPLORATION, **attrs.get("explore", {})}
+        for name, arr in group["explore"].arrays():
+            explore[name] = np.asarray(arr[:_explore_rows(name, e)])
+    return StoredCatalog(str(p), attrs, states, trials, cut("commits", c), explore)
 
 
 @contextmanager
@@ -173,6 +222,21 @@ class CatalogStore:
         states.create_array("first_trial", shape=(0,), chunks=(STATE_CHUNK,), dtype="int64", fill_value=-1)
         states.create_array("graph_key", shape=(0,), chunks=(STATE_CHUNK,), dtype=str)
         states.create_array("spread", shape=(0,), chunks=(STATE_CHUNK,), **f8)
+        states.create_array("explored", shape=(0,), chunks=(STATE_CHUNK,), dtype="bool", fill_value=False)
+        states.create_array("gamma_star", shape=(0,), chunks=(STATE_CHUNK,), **f8)
+        explore = group.create_group("explore")
+        i4 = dict(dtype="int32", fill_value=-9)
+        explore.create_array("vertex_positions", shape=(0, n, 2), chunks=(VERTEX_CHUNK, n, 2), **f8)
+        explore.create_array("vertex_active", shape=(0, 2 * n), chunks=(VERTEX_CHUNK, 2 * n), **i4)
+        explore.create_array("vertex_forces", shape=(0, 2 * n), chunks=(VERTEX_CHUNK, 2 * n), **f8)
+        explore.create_array("vertex_kind", shape=(0,), chunks=(VERTEX_CHUNK,), dtype="int8", fill_value=-1)
+        explore.create_array("vertex_energy", shape=(0,), chunks=(VERTEX_CHUNK,), **f8)
+        explore.create_array("vertex_state", shape=(0,), chunks=(VERTEX_CHUNK,), **i4)
+        explore.create_array("edges", shape=(0, 4), chunks=(VERTEX_CHUNK, 4), **i4)
+        explore.create_array("edge_length", shape=(0,), chunks=(VERTEX_CHUNK,), **f8)
+        explore.create_array("dead_ends", shape=(0, 3), chunks=(VERTEX_CHUNK, 3), **i4)
+        explore.create_array("dead_end_positions", shape=(0, n, 2), chunks=(VERTEX_CHUNK, n, 2), **f8)
+        explore.create_array("dead_end_state", shape=(0,), chunks=(VERTEX_CHUNK,), **i4)
         trials = group.create_group("trials")
         trials.create_array("state", shape=(0,), chunks=(TRIAL_CHUNK,), dtype="int32", fill_value=UNWRITTEN)
         trials.create_array("distance", shape=(0,), chunks=(TRIAL_CHUNK,), **f8)
@@ -186,7 +250,7 @@ class CatalogStore:
         group.update_attributes({"saturated": False, **attrs, "format": FORMAT,
                                  "rules_revision": RULES_REVISION, "trials_done": 0,
                                  "n_states": 0, "n_commits": 0, "last_new_trial": -1,
-                                 "wall_seconds": 0.0})
+                                 "wall_seconds": 0.0, "explore": dict(EMPTY_EXPLORATION)})
         return cls(p, group)
 
     @classmethod
@@ -198,7 +262,8 @@ class CatalogStore:
             partial.unlink(missing_ok=True)
         group = zarr.open_group(str(p), mode="r+", use_consolidated=False)
         store = cls(p, group)
-        store._cut(attrs["trials_done"], attrs["n_states"], attrs["n_commits"])
+        store._cut(attrs["trials_done"], attrs["n_states"], attrs["n_commits"],
+                   attrs.get("explore"))
         return store
 
     @classmethod
@@ -206,8 +271,13 @@ class CatalogStore:
         """Open a store this process has just created (after it was moved into place)."""
         return cls(Path(path), zarr.open_group(str(path), mode="r+", use_consolidated=False))
 
-    def _cut(self, t: int, s: int, c: int):
+    def _cut(self, t: int, s: int, c: int, explore=None):
         g = self.group
+        if explore is not None:
+            for name, arr in g["explore"].arrays():
+                length = _explore_rows(name, explore)
+                if arr.shape[0] != length:
+                    arr.resize((length,) + arr.shape[1:])
         for name, arr in g["states"].arrays():
             if arr.shape[0] != s:
                 arr.resize((s,) + arr.shape[1:])
@@ -225,11 +295,13 @@ class CatalogStore:
     def _handles(self) -> dict:
         """The store's arrays by path, opened once (a resize updates a handle in place)."""
         if self._arrays is None:
-            self._arrays = {f"{sub}/{name}": arr for sub in ("states", "trials", "commits")
+            subs = [name for name, _ in self.group.groups()]
+            self._arrays = {f"{sub}/{name}": arr for sub in subs
                             for name, arr in self.group[sub].arrays()}
         return self._arrays
 
-    def commit(self, catalog, attrs: dict, wall_seconds: float, chain_positions=None):
+    def commit(self, catalog, attrs: dict, wall_seconds: float, chain_positions=None,
+               walk=None):
         """Append new rows, update counts and spreads, log the commit, then write the attributes.
 
         The array writes run concurrently (each grows its array and writes all its new rows);
@@ -237,7 +309,11 @@ class CatalogStore:
         that is the commit point. Readers and resumes use rows below ``trials_done`` and
         ``n_states`` only. ``chain_positions`` (K, n, 2), for the vibrated protocol, is where each
         chain's cycle ``trials_done // K`` starts: one row per commit, so a resume reads the row
-        of its own commit.
+        of its own commit. ``walk`` (an exploration, format /3) is a dict of the ``explore/``
+        arrays' rows from row 0, each array grown and written from its stored length, and
+        ``attrs["explore"]`` must hold their counts. Per-state columns that change after a
+        state is founded (count, spread, first trial, explored, gamma*) are rewritten whole.
+        A store of format /2 stays /2: arrays it lacks are not written.
         """
         h = self._handles()
         number = self.commits + 1
@@ -256,12 +332,23 @@ class CatalogStore:
                     ("positions", np.array(catalog.positions[s0:s1])),
                     ("rattlers", np.array(catalog.rattlers[s0:s1])),
                     ("eigenvalues", np.array(catalog.eigenvalues[s0:s1])),
-                    ("first_trial", np.asarray(catalog.first_trial[s0:s1], dtype=np.int64)),
                     ("graph_key", np.array(catalog.graph_key[s0:s1], dtype=object))):
                 writes.append((f"states/{name}", s1, slice(s0, s1), values))
         if s1:
-            writes.append(("states/count", s1, slice(0, s1), np.asarray(catalog.count, dtype=np.int64)))
-            writes.append(("states/spread", s1, slice(0, s1), np.asarray(catalog.spread, dtype=np.float64)))
+            for name, values, dtype in (("count", catalog.count, np.int64),
+                                        ("spread", catalog.spread, np.float64),
+                                        ("first_trial", catalog.first_trial, np.int64),
+                                        ("explored", catalog.explored, bool),
+                                        ("gamma_star", catalog.gamma_star, np.float64)):
+                if f"states/{name}" in h:
+                    writes.append((f"states/{name}", s1, slice(0, s1), np.asarray(values, dtype=dtype)))
+        for name, values in (walk or {}).items():
+            start = h[f"explore/{name}"].shape[0]
+            if name in ("vertex_state", "dead_end_state"):
+                start = 0  # set when carried, after the row was stored
+            if len(values) > start:
+                writes.append((f"explore/{name}", len(values), slice(start, len(values)),
+                               np.asarray(values[start:])))
         for name, value in (("trials_done", t1), ("n_states", s1), ("wall_seconds", wall_seconds)):
             writes.append((f"commits/{name}", number, slice(number - 1, number), np.asarray([value])))
         if chain_positions is not None:

@@ -1,5 +1,5 @@
-"""The ``mspackings`` command line: campaign, states, info, report, scaling, compare, import,
-export, bench.
+"""The ``mspackings`` command line: campaign, explore, states, info, report, scaling, compare,
+import, export, bench.
 
 Errors are one line, ``mspackings: error: ...``, never a traceback. Exit codes: 0 done; 1 a
 runtime failure after committing what was done; 2 bad input, a store of another format or in
@@ -92,6 +92,30 @@ def build_parser() -> argparse.ArgumentParser:
     loud = c.add_mutually_exclusive_group()
     loud.add_argument("-v", "--verbose", action="store_true")
     loud.add_argument("-q", "--quiet", action="store_true")
+
+    e = sub.add_parser("explore", help="enumerate every state of a scene into STORE (vertex walk)")
+    e.add_argument("store")
+    esc = e.add_argument_group("scene (for a new store; must match a resumed one)")
+    for name in SCENE_OPTIONS:
+        esc.add_argument(f"--{name}", type=_int if name == "n" else _float)
+    e.add_argument("--seed", type=_int, help="the seed a later campaign on STORE samples with")
+    e.add_argument("--no-mirror", action="store_true", default=None,
+                   help="keep a packing and its mirror image apart (identity option)")
+    e.add_argument("--ceiling", type=_float, help="artificial ceiling (default: all diameters + 1)")
+    e.add_argument("--seeds", type=_int, default=4, help="deposition seeds of a new walk")
+    e.add_argument("--max-vertices", type=_int, default=10_000_000)
+    e.add_argument("--no-escape", action="store_true", help="skip the escape moves")
+    e.add_argument("--no-gamma-star", action="store_true", help="skip gamma* of the states")
+    e.add_argument("--chunk", type=_int, default=512, help="edge traces per Dask task")
+    ewhere = e.add_mutually_exclusive_group()
+    ewhere.add_argument("--workers", type=_int, default=None)
+    ewhere.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
+    e.add_argument("--connect-timeout", type=_float, default=10.0)
+    e.add_argument("--commit-interval", type=_float, default=5.0)
+    e.add_argument("--json", action="store_true")
+    eloud = e.add_mutually_exclusive_group()
+    eloud.add_argument("-v", "--verbose", action="store_true")
+    eloud.add_argument("-q", "--quiet", action="store_true")
 
     s = sub.add_parser("states", help="the catalog of STORE as a table")
     s.add_argument("store")
@@ -204,7 +228,9 @@ def _scene_and_protocol(args):
     return scene, protocol
 
 
-def _progress_printer(quiet: bool, verbose: bool):
+def _live_printer(quiet: bool, verbose: bool, line_of, urgent=lambda snap: False):
+    """Progress to stderr: a live line on a terminal, else a line every 10 s (each with -v,
+    and whenever ``urgent(snap)``); None with -q."""
     if quiet:
         return None
     tty = sys.stderr.isatty()
@@ -212,16 +238,21 @@ def _progress_printer(quiet: bool, verbose: bool):
 
     def show(snap):
         now = time.monotonic()
-        line = (f"trials {snap['trials_done']:>9d}  {snap['trials_per_second']:7.1f}/s  "
-                f"states {snap['n_states']:>6d}  last new {snap['last_new_trial']:>8d}  "
-                f"P(new) {snap['p_new']:.2e}")
+        line = line_of(snap)
         if tty:
             sys.stderr.write("\r" + line)
             sys.stderr.flush()
-        elif verbose or now - state["last"] >= 10.0:
+        elif verbose or now - state["last"] >= 10.0 or urgent(snap):
             state["last"] = now
             sys.stderr.write(line + "\n")
     return show
+
+
+def _progress_printer(quiet: bool, verbose: bool):
+    return _live_printer(quiet, verbose, lambda snap: (
+        f"trials {snap['trials_done']:>9d}  {snap['trials_per_second']:7.1f}/s  "
+        f"states {snap['n_states']:>6d}  last new {snap['last_new_trial']:>8d}  "
+        f"P(new) {snap['p_new']:.2e}"))
 
 
 def _connect(args):
@@ -269,6 +300,9 @@ def cmd_campaign(args) -> int:
             client.close()
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
+    if result.sampled_only:
+        _warn_sampled_only(result.sampled_only, "sampling found", "explore STORE again: it seeds "
+                           "a walk from them")
     summary = result.to_dict()
     if args.json:
         print(json.dumps(summary))
@@ -276,6 +310,83 @@ def cmd_campaign(args) -> int:
         print(f"{result.stopped}: {result.trials_done} trials, {result.n_states} states, last new "
               f"state at trial {result.last_new_trial}, {result.wall_seconds:.1f} s "
               f"({result.trials_per_second:.1f} trials/s this run), saturated={result.saturated}")
+    return 130 if result.stopped == "interrupted" else 0
+
+
+# --- explore -------------------------------------------------------------------------------
+def _explore_printer(quiet: bool, verbose: bool):
+    return _live_printer(quiet, verbose, lambda snap: (
+        f"{snap['stage']:>6}  vertices {snap['vertices_done']:>8d}/{snap['n_vertices']:<8d} "
+        f"frontier {snap['frontier']:>7d}  MS vertices {snap['ms_vertices']:>6d}  "
+        f"states {snap['n_states']:>5d}  {snap['traces_per_second']:7.0f} traces/s"),
+        urgent=lambda snap: snap["stage"] != "walk")
+
+
+def _warn_sampled_only(states, what, advice):
+    """The loud line about states trials found outside the explored catalog."""
+    sys.stderr.write(f"{PROG}: WARNING: {len(states)} states outside the explored catalog "
+                     f"({what} them: states {list(states)[:20]}{' ...' if len(states) > 20 else ''}); "
+                     f"evidence that the walk is incomplete; {advice}\n")
+
+
+def _stored_scene_check(args, command):
+    """For an existing store: options given must match its scene; None. Else a new Scene."""
+    from mspackings.enumerate import Scene
+    given = {k: getattr(args, k) for k in SCENE_OPTIONS if getattr(args, k) is not None}
+    if os.path.isdir(args.store) and os.path.exists(os.path.join(args.store, "zarr.json")):
+        stored = _open(args.store).attrs["scene"]
+        for key, value in given.items():
+            if stored.get(key) != value:
+                raise UsageError(f"--{key} {value:g} differs from the store's {key} = "
+                                 f"{stored.get(key)!r}; a resumed {command} keeps its scene")
+        return None
+    try:
+        return Scene(**{**DEFAULT_SCENE, **given})
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def cmd_explore(args) -> int:
+    from mspackings.workflows import StoreError, run_exploration
+
+    for name, low in (("workers", 1), ("seeds", 1), ("max_vertices", 1), ("chunk", 1)):
+        value = getattr(args, name)
+        if value is not None and value < low:
+            raise UsageError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {value}")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be an integer >= 0, got {args.seed}")
+    if args.connect_timeout <= 0:
+        raise UsageError(f"--connect-timeout must be > 0, got {args.connect_timeout:g}")
+    if os.path.exists(args.store) and not os.path.isdir(args.store):
+        raise UsageError(f"store {args.store!r} is a file, not a store directory")
+    scene = _stored_scene_check(args, "exploration")
+    client = _connect(args) if args.scheduler else None
+    try:
+        result = run_exploration(
+            scene, args.store, client=client, workers=args.workers or 2,
+            mirror=None if args.no_mirror is None else False, seed=args.seed,
+            ceiling=args.ceiling, seeds=args.seeds, max_vertices=args.max_vertices,
+            escape=not args.no_escape, gamma_star=not args.no_gamma_star, chunk=args.chunk,
+            commit_interval=args.commit_interval,
+            progress=_explore_printer(args.quiet, args.verbose))
+    except (StoreError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    finally:
+        if client is not None:
+            client.close()
+    if not args.quiet and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    if result.sampled_only:
+        _warn_sampled_only(result.sampled_only, "even after seeding a walk from them, the walk "
+                           "has not found", "the walk is stopped (--max-vertices) or incomplete")
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(f"{result.stopped}: {result.n_vertices} vertices ({result.ms_vertices} MS, "
+              f"{result.marginal_vertices} marginal), {result.n_edges} edges, "
+              f"{result.n_degenerate} degenerate and {result.n_failed} failed traces, "
+              f"closed={result.closed}; {result.n_states} states ({result.explored_states} "
+              f"explored); {result.wall_seconds:.1f} s, {result.traces_per_second:.0f} traces/s")
     return 130 if result.stopped == "interrupted" else 0
 
 
@@ -290,6 +401,10 @@ def _open(store):
         raise UsageError(f"store {store!r} does not exist") from None
 
 
+#: ``states["origin"]`` as words: found by exploration, by sampling, or both.
+ORIGINS = ("none", "explored", "sampled", "both")
+
+
 def state_rows(cat) -> list[dict]:
     st = cat.states
     ms = int(st["count"].sum())
@@ -302,7 +417,9 @@ def state_rows(cat) -> list[dict]:
                      "rattlers": int(st["rattlers"][k].sum()),
                      "modes": int((~np.isnan(lam)).sum()),
                      "graph_key": str(st["graph_key"][k]), "first_trial": int(st["first_trial"][k]),
-                     "spread": float(st["spread"][k]), "n": n})
+                     "spread": float(st["spread"][k]), "n": n,
+                     "origin": ORIGINS[int(st["origin"][k])],
+                     "gamma_star": float(st["gamma_star"][k])})
     return rows
 
 
@@ -329,10 +446,12 @@ def cmd_states(args) -> int:
     if args.json:
         print(json.dumps(rows))
         return 0
-    print(f"{'state':>6} {'count':>9} {'prob':>9} {'ratt':>4} {'modes':>5} {'first':>8} {'spread':>9}  graph key")
+    print(f"{'state':>6} {'count':>9} {'prob':>9} {'ratt':>4} {'modes':>5} {'first':>8} "
+          f"{'spread':>9} {'origin':>8} {'gamma*':>9}  graph key")
     for r in rows:
         print(f"{r['state']:6d} {r['count']:9d} {r['probability']:9.3g} {r['rattlers']:4d} "
-              f"{r['modes']:5d} {r['first_trial']:8d} {r['spread']:9.2g}  ...{r['graph_key'][-20:]}")
+              f"{r['modes']:5d} {r['first_trial']:8d} {r['spread']:9.2g} {r['origin']:>8} "
+              f"{r['gamma_star']:9.3g}  ...{r['graph_key'][-20:]}")
     return 0
 
 
@@ -341,15 +460,19 @@ def cmd_info(args) -> int:
     a = cat.attrs
     keys = ("format", "scene", "protocol", "seed", "identity", "versions", "trials_done",
             "n_states", "last_new_trial", "saturation_factor", "saturated", "wall_seconds",
-            "identity_disagreements", "spread_violations", "import")
+            "identity_disagreements", "spread_violations", "import", "explore")
     info = {k: a.get(k) for k in keys}
     if args.json:
         print(json.dumps(info))
         return 0
     for k in keys:
         v = info[k]
-        if k == "import" and v is None:
+        if k in ("import", "explore") and (v is None or k == "explore" and not v.get("n_vertices")):
             continue
+        if k == "explore":
+            v = {key: v.get(key) for key in ("n_vertices", "n_edges", "ms_vertices",
+                                             "marginal_vertices", "n_degenerate", "n_failed",
+                                             "closed", "stage", "wall_seconds")}
         if isinstance(v, dict) and "trials" in v:
             v = f"{v['count']} (trials {v['trials'][:10]}{'...' if v['count'] > 10 else ''})"
         print(f"{k:>24}: {v}")
@@ -373,10 +496,13 @@ def cmd_scaling(args) -> int:
         _open(store)
     result = rep.scaling(args.stores, args.out)
     for r in result["campaigns"]:
+        how = ("walk closed" if r["walk_closed"] else "saturated" if r["saturated"]
+               else "NOT complete")
         print(f"N={r['n']:3d}  states {r['states']:7d}  trials {r['trials']:10d}  "
-              f"{'saturated' if r['saturated'] else 'NOT saturated'}  {r['store']}")
+              f"{how:<12}  {r['store']}")
     print(f"N_s^tot ~ exp(a N): a = {result['a']:.3f} +- {result['a_stderr']:.3f} (all); "
-          f"a = {result['a_saturated_only']:.3f} (saturated only)")
+          f"a = {result['a_saturated_only']:.3f} +- {result['a_saturated_only_stderr']:.3f} "
+          f"(complete only: saturated or walk closed)")
     return 0
 
 
@@ -453,7 +579,8 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         handler = {"campaign": cmd_campaign, "states": cmd_states, "info": cmd_info,
                    "report": cmd_report, "scaling": cmd_scaling, "compare": cmd_compare,
-                   "import": cmd_import, "export": cmd_export, "bench": cmd_bench}[args.command]
+                   "import": cmd_import, "export": cmd_export, "bench": cmd_bench,
+                   "explore": cmd_explore}[args.command]
         return handler(args)
     except UsageError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

@@ -284,10 +284,81 @@ def report(store, out, *, stiffness: bool = False, stiffness_states: int = STIFF
         figures.append(_save(fig, out / "stiffness.png", plt))
         summary["stiffness"] = {"states": chosen, "gamma_star": gamma_star[chosen].tolist()}
 
+    explore = a.get("explore") or {}
+    if explore.get("n_vertices"):
+        summary["completeness"] = completeness(cat)
+        finite_g = st["gamma_star"][np.isfinite(st["gamma_star"])]
+        if finite_g.size:
+            fig, ax = plt.subplots(figsize=(5, 4))
+            ax.hist(np.log10(finite_g), bins=30)
+            ax.set_xlabel("log10 gamma*")
+            ax.set_ylabel("states")
+            ax.set_title(f"gamma* of {finite_g.size} of {s} states (whole catalog)", fontsize=9)
+            fig.tight_layout()
+            figures.append(_save(fig, out / "gamma_star_catalog.png", plt))
+
     summary["figures"] = [f.name for f in figures]
     (out / "report.json").write_text(json.dumps(summary, indent=1, default=_json))
     (out / "report.md").write_text(_markdown(summary))
     return summary
+
+
+def _upper_95(trials: int) -> float:
+    """95 % upper bound on a probability never seen in ``trials`` trials (about 3 / trials)."""
+    return -math.expm1(math.log(0.05) / trials) if trials > 0 else math.nan
+
+
+def completeness(cat) -> dict:
+    """The completeness statement of an explored catalog (a :class:`StoredCatalog`).
+
+    The walk's closure and size; states by origin; the 95 % upper bound on the probability of a
+    state exploration found and no trial did (about 3 / N_t); and the certificate from sampling:
+    when no trial met a state outside the explored set, the probability mass outside it is below
+    that same bound at 95 %. States found by trials and not by exploration are listed: they are
+    evidence that the walk is incomplete (``explore`` again seeds a walk from them).
+    """
+    e = cat.attrs["explore"]
+    st = cat.states
+    origin = st["origin"]
+    trials = int(cat.attrs["trials_done"])
+    sampled_only = np.flatnonzero(origin == 2).tolist()
+    trials_outside = int(st["count"][sampled_only].sum()) if sampled_only else 0
+    bound = _upper_95(trials)
+    return {
+        "walk_closed": bool(e.get("closed")), "vertices": int(e["n_vertices"]),
+        "edges": int(e["n_edges"]), "ms_vertices": int(e.get("ms_vertices", 0)),
+        "marginal_vertices": int(e.get("marginal_vertices", 0)),
+        "degenerate_traces": int(e.get("n_degenerate", 0)),
+        "failed_traces": int(e.get("n_failed", 0)), "traces": int(e.get("traces", 0)),
+        "explore_seconds": float(e.get("wall_seconds", 0.0)),
+        "states": int(cat.attrs["n_states"]), "explored": int((origin & 1).sum()),
+        "sampled": int((origin >= 2).sum()), "explored_only": int((origin == 1).sum()),
+        "sampled_only": sampled_only, "trials": trials,
+        "trials_outside_explored": trials_outside,
+        "never_sampled_probability_below_95": bound,
+        "missing_mass_below_95": bound if trials and not sampled_only else math.nan,
+    }
+
+
+def _completeness_markdown(c) -> list:
+    lines = ["", "## Completeness (exploration)", "",
+             f"- walk {'closed (no untraced edge)' if c['walk_closed'] else 'NOT closed'}: "
+             f"{c['vertices']} vertices ({c['ms_vertices']} MS, {c['marginal_vertices']} marginal), "
+             f"{c['edges']} edges, {c['degenerate_traces']} degenerate and {c['failed_traces']} "
+             f"failed traces, {c['explore_seconds']:.0f} s",
+             f"- states: {c['states']}; explored {c['explored']}, sampled {c['sampled']}, "
+             f"explored only {c['explored_only']}"]
+    if c["trials"]:
+        lines.append(f"- each state never sampled has probability below "
+                     f"{c['never_sampled_probability_below_95']:.3g} at 95 % ({c['trials']} trials)")
+    if c["sampled_only"]:
+        lines.append(f"- **{len(c['sampled_only'])} states were sampled but not explored** (states "
+                     f"{c['sampled_only'][:20]}, {c['trials_outside_explored']} trials): the walk is "
+                     f"incomplete; `mspackings explore` again seeds a walk from them")
+    elif c["trials"]:
+        lines.append(f"- certificate: {c['trials']} trials met no state outside the explored set, so "
+                     f"the missing probability mass is below {c['missing_mass_below_95']:.3g} at 95 %")
+    return lines
 
 
 def _json(value):
@@ -325,6 +396,8 @@ def _markdown(r) -> str:
         "Figures: " + ", ".join(f"[{f}]({f})" for f in r["figures"]),
         "",
     ]
+    if "completeness" in r:
+        lines += _completeness_markdown(r["completeness"]) + [""]
     return "\n".join(lines)
 
 
@@ -441,15 +514,23 @@ def compare(store_a, store_b, out=None) -> dict:
 
 
 def scaling(stores, out=None) -> dict:
-    """N_s^tot against N over several campaigns and the fitted a of N_s^tot ~ exp(a N)."""
+    """N_s^tot against N over several stores and the fitted a of N_s^tot ~ exp(a N).
+
+    A store counts as complete when its campaign is saturated or its exploration's walk closed;
+    ``a_saturated_only`` fits the complete ones.
+    """
     rows = []
     for path in stores:
         cat = open_catalog(path)
+        explore = cat.attrs.get("explore") or {}
         rows.append({"store": str(path), "n": cat.attrs["scene"]["n"], "states": cat.attrs["n_states"],
-                     "trials": cat.attrs["trials_done"], "saturated": bool(cat.attrs.get("saturated"))})
+                     "trials": cat.attrs["trials_done"], "saturated": bool(cat.attrs.get("saturated")),
+                     "explored": bool(explore.get("n_vertices")),
+                     "walk_closed": bool(explore.get("closed")),
+                     "complete": bool(cat.attrs.get("saturated")) or bool(explore.get("closed"))})
     use = [r for r in rows if r["states"] > 0]
     a, se, b = fit_exponential([r["n"] for r in use], [r["states"] for r in use])
-    sat = [r for r in use if r["saturated"]]
+    sat = [r for r in use if r["complete"]]
     a_sat, se_sat, _ = fit_exponential([r["n"] for r in sat], [r["states"] for r in sat])
     result = {"campaigns": rows, "a": a, "a_stderr": se, "b": b, "a_saturated_only": a_sat,
               "a_saturated_only_stderr": se_sat}
@@ -459,14 +540,14 @@ def scaling(stores, out=None) -> dict:
         plt = _plt()
         fig, ax = plt.subplots(figsize=(5, 4))
         for r in rows:
-            ax.semilogy(r["n"], max(r["states"], 0.5), "o" if r["saturated"] else "x",
-                        color="C0" if r["saturated"] else "C3")
+            ax.semilogy(r["n"], max(r["states"], 0.5), "o" if r["complete"] else "x",
+                        color="C0" if r["complete"] else "C3")
         if math.isfinite(a):
             xs = np.linspace(min(r["n"] for r in use), max(r["n"] for r in use), 50)
             ax.semilogy(xs, np.exp(a * xs + b), "k--", lw=1, label=f"a = {a:.2f} +- {se:.2f}")
             ax.legend(fontsize=8)
         ax.set_xlabel("N")
-        ax.set_ylabel("N_s^tot (o saturated, x not)")
+        ax.set_ylabel("N_s^tot (o complete, x not)")
         fig.tight_layout()
         _save(fig, out / "scaling.png", plt)
         (out / "scaling.json").write_text(json.dumps(result, indent=1, default=_json))

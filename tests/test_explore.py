@@ -1,0 +1,301 @@
+"""Exhaustive enumeration (issue: exploration): the explored catalog against sampling.
+
+The oracle is sampling, which shares no code with the walk: a saturated campaign's states (run
+here at N = 3, stored once for N = 4 from ``mspackings campaign STORE``, the README's default
+scene, seed 0: 73,580 trials, 17 states, in ``data/n4_w2.65_saturated_campaign.npz``) must all
+be in the explored catalog, by the catalog's own identity rule (same spectrum within the
+spectral tolerance and Delta R below Delta R*; both are exact criteria of the model, not fitted
+to this code). The soft catalog is also checked state by state with the stability layer.
+"""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mspackings.enumerate import Scene
+from mspackings.graphs import SAME_MICROSTATE, distance, transition_graph
+from mspackings.stability import analyze, same_spectrum
+from mspackings.workflows import open_catalog, run_campaign, run_exploration
+from mspackings.workflows._store import CARRIED_NOT_MS, NOT_CARRIED, VERTEX_KINDS
+
+from clitools import COMMAND, cli
+
+DATA = Path(__file__).parent / "data"
+N3 = Scene(n=3, width=2.65)
+N4 = Scene(n=4, width=2.65)
+
+
+@pytest.fixture(scope="module")
+def explored_n3(tmp_path_factory, client):
+    path = tmp_path_factory.mktemp("n3") / "store"
+    result = run_exploration(N3, path, client=client, chunk=16, commit_interval=0)
+    return path, result
+
+
+@pytest.fixture(scope="module")
+def explored_n4(tmp_path_factory, client):
+    path = tmp_path_factory.mktemp("n4") / "store"
+    result = run_exploration(N4, path, client=client)
+    return path, result
+
+
+def find_state(scene, cat, positions, rattlers, eigenvalues):
+    """States of a stored catalog that are this packing by the catalog's rule."""
+    st = cat.states
+    lam = eigenvalues[~np.isnan(eigenvalues)]
+    hits = []
+    for s in range(cat.attrs["n_states"]):
+        other = st["eigenvalues"][s]
+        if same_spectrum(lam, other[~np.isnan(other)]) and distance(
+                scene, st["positions"][s], positions, rattlers_a=st["rattlers"][s],
+                rattlers_b=rattlers, mirror=True) < SAME_MICROSTATE:
+            hits.append(s)
+    return hits
+
+
+def store_arrays(path):
+    cat = open_catalog(path)
+    out = {f"states/{k}": v for k, v in cat.states.items()}
+    out.update({f"explore/{k}": v for k, v in cat.explore.items()})
+    e = {k: v for k, v in cat.attrs["explore"].items() if k not in ("wall_seconds", "stage_seconds")}
+    return e, out
+
+
+def assert_same_store(a, b):
+    attrs_a, arrays_a = store_arrays(a)
+    attrs_b, arrays_b = store_arrays(b)
+    assert attrs_a == attrs_b
+    assert arrays_a.keys() == arrays_b.keys()
+    for k in arrays_a:
+        assert np.array_equal(arrays_a[k], arrays_b[k], equal_nan=arrays_a[k].dtype.kind == "f"), k
+
+
+# --- the catalog against sampling -------------------------------------------------------------
+
+def test_n3_every_state_of_a_saturated_campaign_is_explored(explored_n3, client, tmp_path):
+    path, result = explored_n3
+    assert result.closed and result.stopped == "done"
+    sampled = tmp_path / "sampled"
+    campaign = run_campaign(N3, sampled, seed=5, client=client)
+    assert campaign.saturated
+    explored, cat = open_catalog(path), open_catalog(sampled)
+    print(f"N = 3, width 2.65: explored {explored.attrs['n_states']} states, a saturated "
+          f"campaign ({campaign.trials_done} trials) {cat.attrs['n_states']}")
+    for s in range(cat.attrs["n_states"]):
+        hits = find_state(N3, explored, cat.states["positions"][s], cat.states["rattlers"][s],
+                          cat.states["eigenvalues"][s])
+        assert len(hits) == 1, f"sampled state {s} is in the explored catalog {len(hits)} times"
+    assert explored.attrs["n_states"] >= cat.attrs["n_states"]
+
+
+def test_n4_explored_catalog_holds_the_stored_saturated_campaign(explored_n4):
+    path, result = explored_n4
+    assert result.closed and result.n_failed == 0
+    ref = np.load(DATA / "n4_w2.65_saturated_campaign.npz")
+    explored = open_catalog(path)
+    print(f"N = 4, width 2.65: explored {explored.attrs['n_states']} states, the saturated "
+          f"campaign ({int(ref['trials'])} trials) {len(ref['count'])}")
+    found = set()
+    for s in range(len(ref["count"])):
+        hits = find_state(N4, explored, ref["positions"][s], ref["rattlers"][s], ref["eigenvalues"][s])
+        assert len(hits) == 1, f"sampled state {s} (count {ref['count'][s]}) found {len(hits)} times"
+        found.add(hits[0])
+    assert len(found) == len(ref["count"])
+
+
+def test_a_campaign_on_the_explored_store_finds_nothing_outside_it(explored_n4, client, tmp_path):
+    import shutil
+    path, _ = explored_n4
+    copy = tmp_path / "copy"
+    shutil.copytree(path, copy)
+    before = open_catalog(copy)
+    run_campaign(None, copy, client=client, min_trials=3000, max_trials=3000,
+                 saturation_factor=1e9)
+    after = open_catalog(copy)
+    assert after.attrs["trials_done"] == 3000
+    assert after.attrs["n_states"] == before.attrs["n_states"]  # no state outside the catalog
+    origin = after.states["origin"]
+    assert set(origin.tolist()) <= {1, 3} and (origin == 3).any()  # explored, or both
+    for k in ("positions", "eigenvalues", "explored", "gamma_star"):
+        assert np.array_equal(after.states[k], before.states[k], equal_nan=True), k
+    assert (after.states["first_trial"][origin == 3] >= 0).all()
+    from mspackings.workflows.report import completeness
+    c = completeness(after)
+    assert c["sampled_only"] == [] and c["trials"] == 3000
+    assert c["missing_mass_below_95"] == pytest.approx(3.0 / 3000, rel=0.01)
+
+
+def test_every_stored_state_is_ms_at_the_scene_gamma_with_forces_below_fmax(explored_n4):
+    path, _ = explored_n4
+    cat = open_catalog(path)
+    for s in range(cat.attrs["n_states"]):
+        a = analyze(N4, cat.states["positions"][s])
+        assert a.stable, (s, a.reason)
+        assert a.max_force < N4.fmax, (s, a.max_force)
+        # gamma* is where the state stops existing going up from gamma_min: above the scene's
+        assert cat.states["gamma_star"][s] > N4.gamma, s
+
+
+def test_ms_and_marginal_vertices_are_carried_and_every_state_has_a_source(explored_n4):
+    path, _ = explored_n4
+    e = open_catalog(path).explore
+    kinds = np.array(VERTEX_KINDS)[e["vertex_kind"]]
+    carried = np.isin(kinds, ["ms", "marginal"])
+    assert (e["vertex_state"][carried] != NOT_CARRIED).all()
+    assert (e["vertex_state"][~carried] == NOT_CARRIED).all()
+    # MS vertices carry to MS soft states here (N = 4 at gamma = 1.85e-3: none is lost)
+    assert (e["vertex_state"][kinds == "ms"] >= 0).all()
+    assert CARRIED_NOT_MS not in e["vertex_state"][kinds == "ms"]
+
+
+def test_transition_graph_recounts_the_skeleton(explored_n4):
+    path, _ = explored_n4
+    cat = open_catalog(path)
+    e = cat.explore
+    g = transition_graph(e["edges"], e["vertex_state"], cat.attrs["n_states"])
+    assert g.number_of_nodes() == cat.attrs["n_states"]
+    moves = {}
+    for source, dropped, target, added in e["edges"]:
+        s, t = e["vertex_state"][source], e["vertex_state"][target]
+        assert dropped in e["vertex_active"][source] and added in e["vertex_active"][target]
+        if s >= 0 and t >= 0 and s != t:
+            key = (min(s, t), max(s, t))
+            moves[key] = moves.get(key, 0) + 1
+    assert {(min(a, b), max(a, b)): d for a, b, d in g.edges(data="moves")} == moves
+    assert g.number_of_edges() > 0
+
+
+# --- the run: workers, resumes, kills ---------------------------------------------------------
+
+def test_worker_count_and_chunk_size_do_not_change_the_store(explored_n3, tmp_path):
+    path, _ = explored_n3
+    one = tmp_path / "one"
+    run_exploration(N3, one, workers=1, chunk=1000, commit_interval=1000)
+    assert_same_store(path, one)
+
+
+@pytest.mark.parametrize("point", [
+    pytest.param("before-arrays", marks=pytest.mark.slow), "after-arrays",
+    pytest.param("after-attrs", marks=pytest.mark.slow)])
+def test_kill_at_a_commit_point_then_resume_gives_the_same_store(explored_n3, tmp_path, env, point):
+    path, _ = explored_n3
+    store = tmp_path / "k"
+    args = ("explore", str(store), "--n", "3", "--width", "2.65", "--chunk", "16",
+            "--commit-interval", "0", "-q")
+    killed = cli(*args, env={**env, "MSPACKINGS_KILL_AT": f"{point}:3"})
+    assert killed.returncode == -9
+    assert open_catalog(store).attrs["n_commits"] >= 1
+    cli(*args, env=env, check=0)
+    assert_same_store(path, store)
+
+
+def test_kill_9_at_random_moments_loses_nothing_committed(explored_n3, tmp_path, env):
+    path, _ = explored_n3
+    store = tmp_path / "r"
+    args = [*COMMAND, "explore", str(store), "--n", "3", "--width", "2.65", "--chunk", "16",
+            "--commit-interval", "0", "-q"]
+    rng = random.Random(7)
+    seen = (0, 0)
+    for _ in range(2):
+        proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(3.0, 9.0))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if (store / "zarr.json").exists():
+            e = open_catalog(store).attrs["explore"]
+            now = (e["vertices_done"], e["n_vertices"])
+            assert now >= seen
+            seen = now
+    cli(*args[3:], env=env, check=0)
+    assert_same_store(path, store)
+
+
+def test_sampled_only_states_are_reported_and_seed_a_further_walk(explored_n4, client, tmp_path,
+                                                                  env):
+    store = tmp_path / "s"
+    first = run_exploration(N4, store, client=client, max_vertices=3, escape=False,
+                            gamma_star=False)
+    assert first.stopped == "max-vertices" and not first.closed
+    sampling = cli("campaign", str(store), "--min-trials", "2000", "--max-trials", "2000",
+                   "--saturation-factor", "1e9", "-q", env=env, check=0)
+    cat = open_catalog(store)
+    sampled_only = np.flatnonzero(cat.states["origin"] == 2)
+    assert sampled_only.size > 0
+    assert "WARNING" in sampling.stderr and "outside the explored catalog" in sampling.stderr
+    # a walk still capped at 3 vertices: the seeds made from the sampled states carry to them
+    capped = cli("explore", str(store), "--max-vertices", "3", "--no-escape", "--no-gamma-star",
+                 "-q", env=env, check=0)
+    assert "WARNING" not in capped.stderr
+    after = open_catalog(store)
+    assert after.attrs["explore"]["seeded_states"] == sampled_only.tolist()
+    assert (after.states["origin"][sampled_only] == 3).all()
+    final = run_exploration(None, store, client=client, escape=False, gamma_star=False)
+    assert final.closed and final.sampled_only == ()
+    assert final.n_states >= 17 and final.n_vertices == explored_n4[1].n_vertices
+
+
+# --- degenerate and bad input -----------------------------------------------------------------
+
+def test_a_degenerate_scene_is_walked_counted_and_carried(client, tmp_path):
+    """Equal disks, width 3 diameters: three disks fill the floor exactly (seven constraints
+    for six unknowns), so seeds and traces end on degenerate points; the walk must count
+    them and stop, and the soft relaxation of those points still finds the soft states."""
+    scene = Scene(n=4, width=3.0, ratio=1.0)
+    store = tmp_path / "d"
+    result = run_exploration(scene, store, client=client, escape=False, gamma_star=False)
+    assert result.closed
+    assert result.n_degenerate > 0
+    cat = open_catalog(store)
+    assert cat.attrs["explore"]["n_dead_ends"] == result.n_degenerate + result.n_failed
+    for s in range(cat.attrs["n_states"]):
+        assert analyze(scene, cat.states["positions"][s]).stable
+    sampled = tmp_path / "sampled"
+    run_campaign(scene, sampled, client=client, min_trials=400, max_trials=400,
+                 saturation_factor=1e9)
+    samples = open_catalog(sampled)
+    for s in range(samples.attrs["n_states"]):
+        assert find_state(scene, cat, samples.states["positions"][s], samples.states["rattlers"][s],
+                          samples.states["eigenvalues"][s]), f"sampled state {s} not explored"
+
+
+def test_bad_input_is_one_line_exit_2_and_changes_nothing(explored_n3, tmp_path, env):
+    path, _ = explored_n3
+    before = store_arrays(path)
+    for args in (["--n", "0"], ["--ceiling", "0.5"], ["--seeds", "0"], ["--width", "abc"]):
+        proc = cli("explore", str(tmp_path / "new"), *args, env=env)
+        assert proc.returncode == 2 and proc.stderr.count("\n") == 1, (args, proc.stderr)
+        assert proc.stderr.startswith("mspackings: error:")
+        assert not (tmp_path / "new").exists()
+    proc = cli("explore", str(path), "--width", "3.0", env=env)
+    assert proc.returncode == 2 and "width" in proc.stderr
+    (tmp_path / "file").write_text("x")
+    assert cli("explore", str(tmp_path / "file"), env=env).returncode == 2
+    after = store_arrays(path)
+    assert before[0] == after[0]
+    for k in before[1]:
+        assert np.array_equal(before[1][k], after[1][k], equal_nan=before[1][k].dtype.kind == "f")
+
+
+@pytest.mark.slow
+def test_n5_a_long_campaign_on_the_explored_store_finds_nothing_outside_it(client, tmp_path):
+    """N = 5, width 2.65: 60,000 trials (about two minutes here) on the explored store meet no
+    state outside it, so the missing probability mass is below 3 / 60,000 at 95 %. (A saturated
+    N = 5 campaign needs of the order of 1e6 trials: too long for this suite.)"""
+    scene = Scene(n=5, width=2.65)
+    store = tmp_path / "e"
+    result = run_exploration(scene, store, client=client)
+    assert result.closed
+    sampling = run_campaign(None, store, client=client, min_trials=60_000, max_trials=60_000,
+                            saturation_factor=1e9)
+    cat = open_catalog(store)
+    sampled = int((cat.states["origin"] >= 2).sum())
+    print(f"N = 5, width 2.65: explored {result.n_states} states; {sampling.trials_done} trials "
+          f"sampled {sampled} of them and nothing else")
+    assert sampling.sampled_only == () and cat.attrs["n_states"] == result.n_states
