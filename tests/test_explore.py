@@ -172,6 +172,20 @@ def test_transition_graph_recounts_the_skeleton(explored_n4):
     assert g.number_of_edges() > 0
 
 
+def test_report_of_an_explored_store_before_any_trial(explored_n4, tmp_path):
+    import json
+    from mspackings.workflows import report
+    path, result = explored_n4
+    summary = report.report(path, tmp_path / "rep")
+    c = summary["completeness"]
+    assert c["walk_closed"] and c["vertices"] == result.n_vertices and c["edges"] == result.n_edges
+    assert c["states"] == c["explored_only"] == result.n_states and c["trials"] == 0
+    assert "saturation.png" not in summary["figures"] and "gamma_star_catalog.png" in summary["figures"]
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "walk closed" in text and "explored only" in text
+    assert json.loads((tmp_path / "rep" / "report.json").read_text())["states_sampled"] == 0
+
+
 # --- the run: workers, resumes, kills ---------------------------------------------------------
 
 def test_worker_count_and_chunk_size_do_not_change_the_store(explored_n3, tmp_path):

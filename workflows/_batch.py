@@ -11,7 +11,8 @@ from mspackings.enumerate import Deposition, Scene, Trials, Vibrated, run_chain,
 from mspackings.graphs import contacts_key
 from mspackings.stability import analyze
 
-__all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part", "join_parts"]
+__all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part",
+           "join_parts"]
 
 
 @dataclass(frozen=True)

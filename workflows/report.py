@@ -155,11 +155,16 @@ def report(store, out, *, stiffness: bool = False, stiffness_states: int = STIFF
     rate = t_done / seconds if seconds > 0 else math.nan
     factor = a.get("saturation_factor") or 10.0
     last = a["last_new_trial"]
-    need = 0 if a.get("saturated") else max(0, math.ceil(factor * (last + 1)) - t_done) if s else math.nan
-    est, lo, hi = chao1(counts[counts > 0]) if s else (0.0, 0.0, 0.0)
+    # the sampling side counts only states trials met (an explored store also holds others)
+    sampled = counts > 0
+    s_sampled = int(sampled.sum())
+    need = (0 if a.get("saturated") else max(0, math.ceil(factor * (last + 1)) - t_done)
+            if last >= 0 else math.nan)
+    est, lo, hi = chao1(counts[sampled]) if ms else (0.0, 0.0, 0.0)
     summary = {
         "store": str(store), "scene": a["scene"], "protocol": a["protocol"], "seed": a["seed"],
-        "trials": t_done, "ms_trials": ms, "states": s, "last_new_trial": last,
+        "trials": t_done, "ms_trials": ms, "states": s, "states_sampled": s_sampled,
+        "last_new_trial": last,
         "saturated": a.get("saturated"), "saturation_factor": factor,
         "wall_seconds": seconds, "trials_per_second": rate,
         "p_new_good_turing": good_turing_unseen(counts, t_done) if t_done else math.nan,
@@ -172,64 +177,69 @@ def report(store, out, *, stiffness: bool = False, stiffness_states: int = STIFF
     }
     figures = []
 
-    # saturation: N_s against N_t and against seconds
-    curve_t, curve_s = states_curve(st["first_trial"], t_done)
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].step(curve_t, curve_s, where="post")
-    ax[0].set_xscale("log")
-    ax[0].set_xlabel("trials N_t")
-    ax[0].set_ylabel("distinct MS states N_s")
-    if s:
-        ax[0].axvline(factor * (last + 1), color="C3", ls="--", label=f"{factor:g} x (last new + 1)")
-        ax[0].legend(loc="lower right")
-    ax[1].step(_seconds_at(commits, curve_t), curve_s, where="post")
-    ax[1].set_xlabel("wall-clock time (s)")
-    ax[1].set_ylabel("distinct MS states N_s")
-    fig.suptitle("Saturation")
-    fig.tight_layout()
-    figures.append(_save(fig, out / "saturation.png", plt))
+    # the sampling figures need trials (an explored store may have none yet)
+    summary["probabilities"] = {"state": [], "p": [], "low": [], "high": [], "scaled_index": [],
+                                "n_s_tot_used": 0.0}
+    summary["unseen"] = {}
+    if t_done:
+        # saturation: N_s against N_t and against seconds
+        curve_t, curve_s = states_curve(st["first_trial"][st["first_trial"] >= 0], t_done)
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        ax[0].step(curve_t, curve_s, where="post")
+        ax[0].set_xscale("log")
+        ax[0].set_xlabel("trials N_t")
+        ax[0].set_ylabel("distinct MS states N_s")
+        if last >= 0:
+            ax[0].axvline(factor * (last + 1), color="C3", ls="--", label=f"{factor:g} x (last new + 1)")
+            ax[0].legend(loc="lower right")
+        ax[1].step(_seconds_at(commits, curve_t), curve_s, where="post")
+        ax[1].set_xlabel("wall-clock time (s)")
+        ax[1].set_ylabel("distinct MS states N_s")
+        fig.suptitle("Saturation")
+        fig.tight_layout()
+        figures.append(_save(fig, out / "saturation.png", plt))
 
-    # sorted probabilities with Wilson intervals
-    order = np.argsort(-counts, kind="stable")
-    p = counts[order] / ms if ms else np.zeros(0)
-    low, high = wilson_interval(counts[order], ms) if ms else (np.zeros(0), np.zeros(0))
-    total = max(float(s), est)
-    k = np.arange(1, s + 1)
-    scaled = (k + total - s) / total if total else k
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    for axis, x, label in ((ax[0], k, "rank k"), (ax[1], scaled, "(k + N_s^tot - N_s) / N_s^tot")):
-        axis.errorbar(x, p, yerr=[p - low, high - p], fmt="o", ms=3, capsize=2)
-        axis.set_yscale("log")
-        axis.set_xlabel(label)
-        axis.set_ylabel("probability P_k")
-    ax[1].set_title("N_s^tot = max(N_s, Chao1)", fontsize=9)
-    fig.suptitle("Sorted probabilities (Wilson 95 % intervals)")
-    fig.tight_layout()
-    figures.append(_save(fig, out / "probabilities.png", plt))
-    summary["probabilities"] = {"state": order.tolist(), "p": p.tolist(), "low": low.tolist(),
-                                "high": high.tolist(), "scaled_index": np.asarray(scaled).tolist(),
-                                "n_s_tot_used": total}
+        # sorted probabilities with Wilson intervals
+        order = np.flatnonzero(sampled)[np.argsort(-counts[sampled], kind="stable")]
+        p = counts[order] / ms if ms else np.zeros(0)
+        low, high = wilson_interval(counts[order], ms) if ms else (np.zeros(0), np.zeros(0))
+        total = max(float(s_sampled), est)
+        k = np.arange(1, s_sampled + 1)
+        scaled = (k + total - s_sampled) / total if total else k
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        for axis, x, label in ((ax[0], k, "rank k"), (ax[1], scaled, "(k + N_s^tot - N_s) / N_s^tot")):
+            axis.errorbar(x, p, yerr=[p - low, high - p], fmt="o", ms=3, capsize=2)
+            axis.set_yscale("log")
+            axis.set_xlabel(label)
+            axis.set_ylabel("probability P_k")
+        ax[1].set_title("N_s^tot = max(N_s, Chao1)", fontsize=9)
+        fig.suptitle("Sorted probabilities (Wilson 95 % intervals)")
+        fig.tight_layout()
+        figures.append(_save(fig, out / "probabilities.png", plt))
+        summary["probabilities"] = {"state": order.tolist(), "p": p.tolist(), "low": low.tolist(),
+                                    "high": high.tolist(), "scaled_index": np.asarray(scaled).tolist(),
+                                    "n_s_tot_used": total}
 
-    # what is still unseen
-    unseen = _unseen_curve(cat)
-    secs = _seconds_at(commits, np.array(unseen["trials"], dtype=float)).tolist()
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    for axis, x, label in ((ax[0], unseen["trials"], "trials"), (ax[1], secs, "wall-clock time (s)")):
-        axis.plot(x, unseen["p_new"], label="P(new state), Good-Turing f1/N_t")
-        axis.set_xscale("log")
-        axis.set_yscale("log")
-        axis.set_xlabel(label)
-        axis.set_ylabel("probability")
-        twin = axis.twinx()
-        twin.plot(x, unseen["chao1"], color="C1", label="Chao1 (lower bound on N_s^tot)")
-        twin.fill_between(x, unseen["chao1_low"], unseen["chao1_high"], color="C1", alpha=0.2)
-        twin.set_ylabel("states")
-    lines = ax[0].get_lines() + twin.get_lines()
-    ax[0].legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
-    fig.suptitle("What is still unseen")
-    fig.tight_layout()
-    figures.append(_save(fig, out / "unseen.png", plt))
-    summary["unseen"] = {**unseen, "seconds": secs}
+        # what is still unseen
+        unseen = _unseen_curve(cat)
+        secs = _seconds_at(commits, np.array(unseen["trials"], dtype=float)).tolist()
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        for axis, x, label in ((ax[0], unseen["trials"], "trials"), (ax[1], secs, "wall-clock time (s)")):
+            axis.plot(x, unseen["p_new"], label="P(new state), Good-Turing f1/N_t")
+            axis.set_xscale("log")
+            axis.set_yscale("log")
+            axis.set_xlabel(label)
+            axis.set_ylabel("probability")
+            twin = axis.twinx()
+            twin.plot(x, unseen["chao1"], color="C1", label="Chao1 (lower bound on N_s^tot)")
+            twin.fill_between(x, unseen["chao1_low"], unseen["chao1_high"], color="C1", alpha=0.2)
+            twin.set_ylabel("states")
+        lines = ax[0].get_lines() + twin.get_lines()
+        ax[0].legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
+        fig.suptitle("What is still unseen")
+        fig.tight_layout()
+        figures.append(_save(fig, out / "unseen.png", plt))
+        summary["unseen"] = {**unseen, "seconds": secs}
 
     # distances between states (D) and within states (C)
     d, used, pairs = _state_distances(scene, cat, mirror) if s > 1 else (np.zeros(0), 0, 0)
@@ -378,8 +388,9 @@ def _markdown(r) -> str:
     lines = [
         f"# Campaign report: N = {sc['n']}, width {sc['width']:g}, gamma {sc['gamma']:g}",
         "",
-        f"- trials {r['trials']} ({r['ms_trials']} MS), {r['states']} states, newest found at trial "
-        f"{r['last_new_trial']}; saturated: {r['saturated']} (factor {r['saturation_factor']:g})",
+        f"- trials {r['trials']} ({r['ms_trials']} MS), {r['states']} states ({r['states_sampled']} met "
+        f"by trials), newest found at trial {r['last_new_trial']}; saturated: {r['saturated']} "
+        f"(factor {r['saturation_factor']:g})",
         f"- cost: {r['wall_seconds']:.1f} s of wall time, {r['trials_per_second']:.1f} trials/s",
         f"- chance that the next trial finds a new state (Good-Turing f1/N_t): {r['p_new_good_turing']:.3g};"
         f" sample coverage {r['coverage']:.4f}",
