@@ -52,6 +52,19 @@ def _float(text):
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
+def _run_options(parser):
+    """Where a Dask job runs, how often it commits, and what it prints (campaign, explore)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_int, default=None)
+    where.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
+    parser.add_argument("--connect-timeout", type=_float, default=10.0)
+    parser.add_argument("--commit-interval", type=_float, default=5.0)
+    parser.add_argument("--json", action="store_true")
+    loud = parser.add_mutually_exclusive_group()
+    loud.add_argument("-v", "--verbose", action="store_true")
+    loud.add_argument("-q", "--quiet", action="store_true")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description="Enumerate mechanically stable packings of disks.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -83,15 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--min-trials", type=_int, default=100)
     c.add_argument("--max-trials", type=_int, default=10_000_000)
     c.add_argument("--saturation-factor", type=_float, default=None)
-    where = c.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_int, default=None)
-    where.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
-    c.add_argument("--connect-timeout", type=_float, default=10.0)
-    c.add_argument("--commit-interval", type=_float, default=5.0)
-    c.add_argument("--json", action="store_true")
-    loud = c.add_mutually_exclusive_group()
-    loud.add_argument("-v", "--verbose", action="store_true")
-    loud.add_argument("-q", "--quiet", action="store_true")
+    _run_options(c)
 
     e = sub.add_parser("explore", help="enumerate every state of a scene into STORE (vertex walk)")
     e.add_argument("store")
@@ -107,15 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-escape", action="store_true", help="skip the escape moves")
     e.add_argument("--no-gamma-star", action="store_true", help="skip gamma* of the states")
     e.add_argument("--chunk", type=_int, default=512, help="edge traces per Dask task")
-    ewhere = e.add_mutually_exclusive_group()
-    ewhere.add_argument("--workers", type=_int, default=None)
-    ewhere.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
-    e.add_argument("--connect-timeout", type=_float, default=10.0)
-    e.add_argument("--commit-interval", type=_float, default=5.0)
-    e.add_argument("--json", action="store_true")
-    eloud = e.add_mutually_exclusive_group()
-    eloud.add_argument("-v", "--verbose", action="store_true")
-    eloud.add_argument("-q", "--quiet", action="store_true")
+    _run_options(e)
 
     s = sub.add_parser("states", help="the catalog of STORE as a table")
     s.add_argument("store")
