@@ -16,7 +16,9 @@ def transition_graph(edges, vertex_state, n_states: int | None = None) -> nx.Gra
     single-contact move between ``s`` and ``t``: the graph has an edge ``(s, t)`` whose
     ``moves`` attribute counts such skeleton edges and whose ``contacts`` attribute lists one
     ``(dropped, added)`` constraint pair of each. Skeleton edges between two vertices of one
-    state add to that node's ``internal_moves``.
+    state add to that node's ``internal_moves``. Moves that pass through vertices carried to no
+    state (unstable or ceiling vertices) are not edges here: this is the graph of direct
+    single-contact moves only.
 
     Parameters
     ----------

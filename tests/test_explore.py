@@ -186,6 +186,55 @@ def test_report_of_an_explored_store_before_any_trial(explored_n4, tmp_path):
     assert json.loads((tmp_path / "rep" / "report.json").read_text())["states_sampled"] == 0
 
 
+def test_columns_a_killed_commit_rewrote_are_read_from_what_was_committed(explored_n4, tmp_path):
+    """A commit rewrites first_trial, explored and gamma* whole before its attributes; after a
+    kill in between, readers must not trust them (they come from the trial log and the
+    committed walk)."""
+    import shutil
+    import zarr
+    path, _ = explored_n4
+    copy = tmp_path / "copy"
+    shutil.copytree(path, copy)
+    before = open_catalog(copy)
+    group = zarr.open_group(str(copy), mode="r+", use_consolidated=False)
+    s = before.attrs["n_states"]
+    group["states"]["explored"][:] = np.zeros(s, dtype=bool)      # what a killed commit may leave
+    group["states"]["first_trial"][:] = np.arange(s) + 10**6
+    group["explore"]["vertex_state"][:] = -1 * np.ones_like(group["explore"]["vertex_state"][:])
+    after = open_catalog(copy)
+    assert (after.states["first_trial"] == -1).all()                # no trial yet
+    # vertex_state rows are rewritten on every carry commit too: the explored flags then come
+    # from the committed escape record and the rows below n_carried, here all overwritten
+    assert not np.array_equal(after.states["explored"], before.states["explored"])
+    group["explore"]["vertex_state"][:] = before.explore["vertex_state"]
+    again = open_catalog(copy)
+    assert np.array_equal(again.states["explored"], before.states["explored"])
+    assert np.array_equal(again.states["gamma_star"], before.states["gamma_star"], equal_nan=True)
+
+
+def test_explore_refuses_a_vibrated_or_older_store_without_touching_it(tmp_path, env):
+    import zarr
+    from mspackings.enumerate import Vibrated
+    from mspackings.workflows import FORMAT
+
+    def tree(p):
+        return {str(f.relative_to(p)): f.read_bytes() for f in sorted(p.rglob("*")) if f.is_file()}
+
+    store = tmp_path / "v"
+    run_exploration(N3, store, workers=1, max_vertices=2, escape=False, gamma_star=False)
+    group = zarr.open_group(str(store), mode="r+", use_consolidated=False)
+    group.update_attributes({"protocol": Vibrated(small_diameter=4.0).to_dict()})
+    before = tree(store)
+    proc = cli("explore", str(store), env=env)
+    assert proc.returncode == 2 and "deposition stores only" in proc.stderr, proc.stderr
+    assert tree(store) == before
+    group.update_attributes({"protocol": {"name": "deposition"}, "format": "mspackings-catalog/2"})
+    before = tree(store)
+    proc = cli("explore", str(store), env=env)
+    assert proc.returncode == 2 and FORMAT in proc.stderr, proc.stderr
+    assert tree(store) == before
+
+
 # --- the run: workers, resumes, kills ---------------------------------------------------------
 
 def test_worker_count_and_chunk_size_do_not_change_the_store(explored_n3, tmp_path):

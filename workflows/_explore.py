@@ -43,7 +43,8 @@ from ._batch import classify_packing
 from ._campaign import _LocalClient, _prepare, identity_settings, versions
 from ._catalog import Catalog
 from ._store import (CARRIED_NOT_MS, DEAD_END_STATUS, EMPTY_EXPLORATION, FORMAT, NOT_CARRIED,
-                     VERTEX_KINDS, CatalogStore, StoreError, _check_path, store_lock)
+                     VERTEX_KINDS, CatalogStore, StoreError, _check_path, _read_attrs,
+                     store_lock)
 
 __all__ = ["ExploreResult", "run_exploration", "default_seeds", "DEFAULT_SEEDS", "TRACE_CHUNK"]
 
@@ -250,11 +251,15 @@ def run_exploration(scene: Scene | None, store, *, client=None, workers: int = 2
     with ExitStack() as stack:
         if exists:
             stack.enter_context(store_lock(path))
+            attrs = _read_attrs(path)
+            if attrs["format"] != FORMAT:
+                raise StoreError(f"store {str(path)!r} has format {attrs['format']!r}; "
+                                 f"exploration needs {FORMAT!r}: start a new store")
+            if attrs["protocol"].get("name") != Deposition.name:
+                raise StoreError(f"store {str(path)!r} holds a {attrs['protocol'].get('name')!r} "
+                                 f"catalog; exploration adds to deposition stores only")
             writer = CatalogStore.open_for_resume(path)
             stored = writer.read()
-            if stored.attrs["format"] != FORMAT:
-                raise StoreError(f"store {str(path)!r} has format {stored.attrs['format']!r}; "
-                                 f"exploration needs {FORMAT!r}: start a new store")
             settings = stored.attrs.get("explore_settings") or {}
             if settings and ceiling is not None and float(ceiling) != settings["ceiling"]:
                 raise StoreError(f"ceiling {ceiling:g} differs from the store's walk "
@@ -339,6 +344,7 @@ class _Exploration:
             self.wall_before = float(a["wall_seconds"])
             self._restore(stored.explore)
             self.seeded = list(self.info.get("seeded_states", []))
+        self._reached = {int(k) for k in np.flatnonzero(self.catalog.explored)}
 
     # --- store ----------------------------------------------------------------------------
     def _restore(self, e):
@@ -465,7 +471,9 @@ class _Exploration:
                 continue
             self.seeded.append(state)
             vertex = seed_from_packing(self.scene, self.catalog.positions[state], self.ceiling)
-            if vertex is not None:
+            if vertex is None:  # counted, and the state stays sampled-only (reported)
+                self.info["seed_failures"] = int(self.info.get("seed_failures", 0)) + 1
+            else:
                 self.walker.add_seed(vertex)
 
     def _walk(self, max_vertices) -> bool:
@@ -552,6 +560,8 @@ class _Exploration:
                 self.vertex_state[vid] = state
             else:
                 self.dead_end_state[-1 - vid] = state
+            if state >= 0:
+                self._reached.add(state)
         self.info["n_carried"] = len(w.vertices)
         self.info["n_carried_dead_ends"] = len(w.dead_ends)
         self._report("carry")
@@ -562,10 +572,14 @@ class _Exploration:
         while int(self.info.get("escaped", 0)) < self.catalog.n_states and not self.interrupt:
             first = int(self.info.get("escaped", 0))
             jobs = [(s, self.catalog.positions[s]) for s in range(first, self.catalog.n_states)]
+            record = self.info.setdefault("escape_explored", [])
             for state, moves in self._map(_escape_task, jobs, self.mirror):
                 for converged, stable, positions, rattlers, eigenvalues, key in moves:
                     if converged and stable:
-                        self.catalog.add_explored(positions, rattlers, eigenvalues, key)
+                        hit, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
+                        if hit not in self._reached:
+                            self._reached.add(hit)
+                            record.append(hit)  # the committed record of what escapes reached
             self.info["escaped"] = first + len(jobs)
             self._report("escape")
             self.commit()

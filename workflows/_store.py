@@ -161,18 +161,52 @@ def open_catalog(path) -> StoredCatalog:
     # counts and spreads follow from the per-trial log, which a commit writes before its
     # attributes; the stored columns may run ahead of the commit point after a kill
     states["count"], states["spread"] = counts_and_spreads(trials["state"], trials["distance"], s)
-    if "explored" not in states:  # formats /1 and /2
-        states["explored"] = np.zeros(s, dtype=bool)
-        states["gamma_star"] = np.full(s, np.nan)
-    # where each state came from: 1 explored only, 2 sampled only, 3 both
-    states["origin"] = (states["explored"].astype(np.int8)
-                        + 2 * (states["count"] > 0).astype(np.int8))
+    # so do the first trials (a commit rewrites that column whole, before its attributes)
+    states["first_trial"] = first_trials(trials["state"], s)
     explore = {}
     if attrs["format"] == FORMAT:
         e = {**EMPTY_EXPLORATION, **attrs.get("explore", {})}
         for name, arr in group["explore"].arrays():
             explore[name] = np.asarray(arr[:_explore_rows(name, e)])
+        states["explored"], states["gamma_star"] = _committed_exploration(
+            e, explore, states["gamma_star"], s)
+    else:  # formats /1 and /2
+        states["explored"] = np.zeros(s, dtype=bool)
+        states["gamma_star"] = np.full(s, np.nan)
+    # where each state came from: 1 explored only, 2 sampled only, 3 both
+    states["origin"] = (states["explored"].astype(np.int8)
+                        + 2 * (states["count"] > 0).astype(np.int8))
     return StoredCatalog(str(p), attrs, states, trials, cut("commits", c), explore)
+
+
+def first_trials(trial_state, n_states: int) -> np.ndarray:
+    """(n_states,) the first trial of each state in the per-trial log, -1 where none."""
+    states = np.asarray(trial_state, dtype=np.int64)
+    out = np.full(n_states, -1, dtype=np.int64)
+    rows = np.flatnonzero(states >= 0)
+    found, first = np.unique(states[rows], return_index=True)
+    out[found[found < n_states]] = rows[first[found < n_states]]
+    return out
+
+
+def _committed_exploration(e: dict, explore: dict, gamma_star, n_states: int):
+    """``explored`` and ``gamma*`` from what the attributes commit, not from the columns.
+
+    A commit rewrites those columns whole before its attributes; after a kill between the two
+    they may hold the next commit's values. A state is explored when a committed, carried vertex
+    or degenerate point reached it, or the committed escape record names it; gamma* counts for
+    the states below the committed ``gamma_star_done``.
+    """
+    explored = np.zeros(n_states, dtype=bool)
+    for name, rows in (("vertex_state", e["n_carried"]),
+                       ("dead_end_state", e.get("n_carried_dead_ends", 0))):
+        reached = explore[name][:rows]
+        explored[reached[(reached >= 0) & (reached < n_states)]] = True
+    escaped = [k for k in e.get("escape_explored", []) if k < n_states]
+    explored[escaped] = True
+    gamma_star = np.array(gamma_star, dtype=np.float64)
+    gamma_star[int(e.get("gamma_star_done", 0)):] = np.nan
+    return explored, gamma_star
 
 
 @contextmanager

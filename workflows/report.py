@@ -352,10 +352,12 @@ def completeness(cat) -> dict:
 
 def _completeness_markdown(c) -> list:
     lines = ["", "## Completeness (exploration)", "",
-             f"- walk {'closed (no untraced edge)' if c['walk_closed'] else 'NOT closed'}: "
+             f"- walk {'closed (every edge traced)' if c['walk_closed'] else 'NOT closed'}: "
              f"{c['vertices']} vertices ({c['ms_vertices']} MS, {c['marginal_vertices']} marginal), "
              f"{c['edges']} edges, {c['degenerate_traces']} degenerate and {c['failed_traces']} "
-             f"failed traces, {c['explore_seconds']:.0f} s",
+             f"failed traces, {c['explore_seconds']:.0f} s; a degenerate end (more than 2N "
+             f"constraints closing at once) is not walked on, only carried to the soft scene, and a "
+             f"failed trace leaves its edge unknown, so closure is complete only up to those",
              f"- states: {c['states']}; explored {c['explored']}, sampled {c['sampled']}, "
              f"explored only {c['explored_only']}"]
     if c["trials"]:
