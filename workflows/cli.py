@@ -263,8 +263,23 @@ def _connect(args):
         raise UsageError(f"--scheduler {address}: no answer within {args.connect_timeout:g} s ({exc})") from None
 
 
+def _run_job(args, client, job):
+    """Run a campaign or an exploration: the library's bad-input errors exit 2, the client is
+    closed, a live progress line is ended."""
+    from mspackings.workflows import StoreError
+    try:
+        return job()
+    except (StoreError, ValueError) as exc:  # bad input found by the library (exit 2)
+        raise UsageError(str(exc)) from None
+    finally:
+        if client is not None:
+            client.close()
+        if not args.quiet and sys.stderr.isatty():
+            sys.stderr.write("\n")
+
+
 def cmd_campaign(args) -> int:
-    from mspackings.workflows import StoreError, run_campaign
+    from mspackings.workflows import run_campaign
 
     if args.connect_timeout <= 0:
         raise UsageError(f"--connect-timeout must be > 0, got {args.connect_timeout:g}")
@@ -283,20 +298,12 @@ def cmd_campaign(args) -> int:
     if not (math.isfinite(factor) and factor >= 1):
         raise UsageError(f"--saturation-factor must be a finite number >= 1, got {factor:g}")
     client = _connect(args) if args.scheduler else None
-    try:
-        result = run_campaign(
-            scene, args.store, seed=args.seed, client=client, protocol=protocol,
-            batch_size=args.batch_size, min_trials=args.min_trials, max_trials=args.max_trials,
-            saturation_factor=factor, workers=args.workers or 2,
-            commit_interval=args.commit_interval, mirror=None if args.no_mirror is None else False,
-            progress=_progress_printer(args.quiet, args.verbose))
-    except (StoreError, ValueError) as exc:  # bad input found by the library (exit 2)
-        raise UsageError(str(exc)) from None
-    finally:
-        if client is not None:
-            client.close()
-    if not args.quiet and sys.stderr.isatty():
-        sys.stderr.write("\n")
+    result = _run_job(args, client, lambda: run_campaign(
+        scene, args.store, seed=args.seed, client=client, protocol=protocol,
+        batch_size=args.batch_size, min_trials=args.min_trials, max_trials=args.max_trials,
+        saturation_factor=factor, workers=args.workers or 2,
+        commit_interval=args.commit_interval, mirror=None if args.no_mirror is None else False,
+        progress=_progress_printer(args.quiet, args.verbose)))
     if result.sampled_only:
         _warn_sampled_only(result.sampled_only, "sampling found", "explore STORE again: it seeds "
                            "a walk from them")
@@ -344,7 +351,7 @@ def _stored_scene_check(args, command):
 
 
 def cmd_explore(args) -> int:
-    from mspackings.workflows import StoreError, run_exploration
+    from mspackings.workflows import run_exploration
 
     for name, low in (("workers", 1), ("seeds", 1), ("max_vertices", 1), ("chunk", 1)):
         value = getattr(args, name)
@@ -358,21 +365,13 @@ def cmd_explore(args) -> int:
         raise UsageError(f"store {args.store!r} is a file, not a store directory")
     scene = _stored_scene_check(args, "exploration")
     client = _connect(args) if args.scheduler else None
-    try:
-        result = run_exploration(
-            scene, args.store, client=client, workers=args.workers or 2,
-            mirror=None if args.no_mirror is None else False, seed=args.seed,
-            ceiling=args.ceiling, seeds=args.seeds, max_vertices=args.max_vertices,
-            escape=not args.no_escape, gamma_star=not args.no_gamma_star, chunk=args.chunk,
-            commit_interval=args.commit_interval,
-            progress=_explore_printer(args.quiet, args.verbose))
-    except (StoreError, ValueError) as exc:
-        raise UsageError(str(exc)) from None
-    finally:
-        if client is not None:
-            client.close()
-    if not args.quiet and sys.stderr.isatty():
-        sys.stderr.write("\n")
+    result = _run_job(args, client, lambda: run_exploration(
+        scene, args.store, client=client, workers=args.workers or 2,
+        mirror=None if args.no_mirror is None else False, seed=args.seed,
+        ceiling=args.ceiling, seeds=args.seeds, max_vertices=args.max_vertices,
+        escape=not args.no_escape, gamma_star=not args.no_gamma_star, chunk=args.chunk,
+        commit_interval=args.commit_interval,
+        progress=_explore_printer(args.quiet, args.verbose)))
     if result.sampled_only:
         _warn_sampled_only(result.sampled_only, "even after seeding a walk from them, the walk "
                            "has not found", "the walk is stopped (--max-vertices) or incomplete")
