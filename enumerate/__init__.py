@@ -1,13 +1,24 @@
 """Scenes, uniform random starts, the deposition kernels and protocol, relaxation, trials.
 
-The engine turns a :class:`Scene` and a seed into relaxed packings (MODEL.md): uniform random
+The engine turns a :class:`Scene` and a seed into relaxed packings (docs/model.md): uniform random
 starts (:func:`random_start`), damped dynamics to the force threshold (:func:`relax`), and
 reproducible batches of trials (:func:`run_trials`); the vibrated-bed protocol
 (:class:`Vibrated`, :func:`run_chain`); the hard-disk limit's vertices and the walk over them
 (:func:`seed_vertex`, :func:`trace_edge`, :class:`Walker`, :func:`walk`).
+
+The model itself is public too, for the stability and graph layers (docs/model.md,
+*Interactions* and *Scene*): the pair and wall laws (:func:`pair_force`, :func:`wall_force`, ...),
+the kernels' parameter bundle :class:`Params` (``Scene.params``), the compiled kernels of a scene
+(:func:`kernels_for`), the boundary object :class:`Walls` (``Scene.cell``) with its registry
+:data:`BOUNDARIES`, and the project's compiler settings :func:`jit`.
 """
 
-from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, zero_tolerance
+from ._boundary import BOUNDARIES, Walls
+from ._jit import jit
+from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, kernels_for, zero_tolerance
+from ._model import (Params, pair_compliance, pair_energy, pair_force, pair_stiffness,
+                     pair_stress, pair_touches, wall_compliance, wall_energy, wall_force,
+                     wall_stiffness)
 from ._relax import (TIME_STEP_FRACTION, Deposition, Relaxed, TimeStepError, Trials, minimize,
                      relax, run_trials, time_step)
 from ._scene import START_COVERAGE, Scene, fmax_floor
@@ -25,6 +36,9 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
+    "Params", "kernels_for", "jit", "Walls", "BOUNDARIES",
+    "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",
+    "wall_energy", "wall_force", "wall_stiffness", "wall_compliance",
     "Vertex", "Edge", "Trace", "DeadEnd", "Walk", "Walker", "walk", "trace_edge",
     "trace_edge_compiled", "seed_vertex", "deposit_hard", "seed_from_packing", "vertex_from_positions",
     "vertex_forces", "classify_vertex", "constraints", "constraint_labels", "default_ceiling",

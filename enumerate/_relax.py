@@ -73,7 +73,7 @@ class _Protocol:
 
 @dataclass(frozen=True)
 class Deposition(_Protocol):
-    """Gravitational deposition (MODEL.md): a uniform start at rest, damped dynamics to fmax.
+    """Gravitational deposition (docs/model.md): a uniform start at rest, damped dynamics to fmax.
 
     Parameters
     ----------
@@ -141,16 +141,15 @@ def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None =
     """Damped dynamics from ``pos`` (moved in place) at velocities ``vel`` (default at rest)."""
     k = kernels_for(scene)
     vel = np.zeros_like(pos) if vel is None else vel
-    diam, mass = scene.diameters, scene.masses
+    params = scene.params
     dt = protocol.time_step or time_step(scene)
-    e0 = k.potential_energy(pos, diam, mass, scene.width, scene.gravity, scene.wall_energy)
-    e0 += 0.5 * float(np.sum(mass[:, None] * vel * vel))
+    e0 = k.potential_energy(pos, params)
+    e0 += 0.5 * float(np.sum(params.mass[:, None] * vel * vel))
     energy_limit = e0 + 0.5 * abs(e0) + 1e-9
     weight = scene.gravity if scene.has_gravity else 1.0
     newton_force = NEWTON_FORCE * weight if protocol.newton else 0.0
-    status, steps, worst = k.integrate(
-        pos, vel, diam, mass, scene.width, scene.gravity, scene.wall_energy, scene.damping,
-        scene.fmax, dt, protocol.max_steps, energy_limit, newton_force, NEWTON_EVERY, NEWTON_ITER)
+    status, steps, worst = k.integrate(pos, vel, params, dt, protocol.max_steps, energy_limit,
+                                       newton_force, NEWTON_EVERY, NEWTON_ITER)
     if status == BLOWUP:
         raise TimeStepError(
             f"time_step: the integration blew up after {steps} steps (energy grew past "
@@ -160,7 +159,7 @@ def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None =
 
 
 def relax(scene: Scene, positions, protocol: Deposition | None = None) -> Relaxed:
-    """Damped dynamics from ``positions``, started at rest, to MODEL.md's stopping rule.
+    """Damped dynamics from ``positions``, started at rest, to the model's (docs/model.md) stopping rule.
 
     Parameters
     ----------
@@ -192,11 +191,9 @@ def minimize(scene: Scene, positions, protocol: Deposition | None = None) -> Rel
     pos = _check_positions(scene, positions)
     k = kernels_for(scene)
     trial = pos.copy()
-    if k.newton(trial, scene.diameters, scene.masses, scene.width, scene.gravity,
-                scene.wall_energy, scene.fmax, 3 * NEWTON_ITER):
+    if k.newton(trial, scene.params, 3 * NEWTON_ITER):
         fc = np.empty_like(trial)
-        worst = k.conservative_forces(trial, scene.diameters, scene.masses, scene.width,
-                                      scene.gravity, scene.wall_energy, fc)
+        worst = k.conservative_forces(trial, scene.params, fc)
         return Relaxed(trial, True, 0, math.sqrt(worst))
     return _integrate(scene, pos, protocol)
 

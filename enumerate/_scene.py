@@ -1,4 +1,4 @@
-"""The scene: one system of bidisperse disks that a campaign studies (MODEL.md, "A scene")."""
+"""The scene: one system of bidisperse disks that a campaign studies (docs/model.md, *Scene*)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._boundary import BOUNDARIES, Walls
+from ._model import Params
+
 __all__ = ["Scene", "fmax_floor", "START_COVERAGE"]
 
 #: Area fraction of the start box that the disks may cover before the default height grows.
 START_COVERAGE = 0.40
 
-_BOUNDARIES = ("walls",)
+_BOUNDARIES = tuple(BOUNDARIES)
 _MASS_RULES = ("area",)
 
 
@@ -35,7 +38,7 @@ def _check_real(name, value, low=None, high=None, *, low_open=True, text=None):
 
 
 def fmax_floor(length: float, wall_energy: float = 2.0) -> float:
-    """Smallest reachable force threshold for a cell of the given size (MODEL.md, "Stopping").
+    """Smallest reachable force threshold for a cell of the given size (docs/model.md, "Stopping rule").
 
     One unit in the last place of a coordinate near ``length`` moves the force of the stiffest
     contact (a small disk on a wall, stiffness ``4 eps_w / sigma_s**2``) by that stiffness times
@@ -58,13 +61,12 @@ def fmax_floor(length: float, wall_energy: float = 2.0) -> float:
     >>> f"{fmax_floor(4.25314):.3g}"
     '7.11e-15'
     """
-    stiffness = max(4.0 * wall_energy, 1.0)
-    return stiffness * float(np.spacing(float(length)))
+    return Walls(float(length)).fmax_floor(length, wall_energy)
 
 
 @dataclass(frozen=True)
 class Scene:
-    """One system: N bidisperse disks in a walled cell under gravity (MODEL.md).
+    """One system: N bidisperse disks in a walled cell under gravity (docs/model.md).
 
     Parameters
     ----------
@@ -73,7 +75,7 @@ class Scene:
     width : float
         Cell width ``lambda = L / sigma_s``; must exceed the largest diameter present.
     height : float or None
-        Height of the start box. ``None`` applies MODEL.md's rule: the square (``height = width``)
+        Height of the start box. ``None`` applies the model's (docs/model.md) rule: the square (``height = width``)
         unless the disks would cover more than 40 % of it, else the height at which they cover
         40 %. The height used is stored in the field.
     ratio : float
@@ -89,9 +91,9 @@ class Scene:
     mass_rule : str
         ``"area"``: ``m_i = (sigma_i / sigma_s)**2`` (disks of equal thickness and material).
     boundary : str
-        ``"walls"``: walls at ``x = 0`` and ``x = width``, a floor, gravity. Kernels specialise on
-        :attr:`has_walls` and :attr:`has_gravity`, so a periodic boundary can be added here
-        without touching callers.
+        ``"walls"``: walls at ``x = 0`` and ``x = width``, a floor, gravity. The name selects the
+        boundary class of :data:`._boundary.BOUNDARIES` (:attr:`cell`); kernels specialise on
+        :attr:`has_walls` and :attr:`has_gravity`.
     """
 
     n: int
@@ -133,22 +135,35 @@ class Scene:
             set_("height", _check_real(
                 "height", self.height, largest,
                 text=f"a finite number > the largest diameter {largest:g} (or None for the default)"))
-        floor = fmax_floor(max(self.width, self.height), self.wall_energy)
+        floor = self.cell.fmax_floor(self.height, self.wall_energy)
         set_("fmax", _check_real(
             "fmax", self.fmax, floor, low_open=False,
             text=f"a finite number >= {floor:.3g}, the double-precision floor for "
-                 f"max(width, height) = {max(self.width, self.height):g} (MODEL.md)"))
+                 f"max(width, height) = {max(self.width, self.height):g} (docs/model.md)"))
 
     # --- structure -------------------------------------------------------------------------
+    @functools.cached_property
+    def cell(self):
+        """The boundary object of :attr:`boundary` (e.g. :class:`~._boundary.Walls`): the
+        geometry (displacements, wall gaps, mirror images) every module asks."""
+        return BOUNDARIES[self.boundary].from_scene(self)
+
+    @functools.cached_property
+    def params(self) -> Params:
+        """The kernels' numbers in one bundle: diameters, masses, width, gravity, wall energy,
+        damping and fmax (docs/model.md, *Interactions*)."""
+        return Params(self.diameters, self.masses, self.width, self.gravity, self.wall_energy,
+                      self.damping, self.fmax)
+
     @property
     def has_walls(self) -> bool:
         """Whether the cell has side walls and a floor."""
-        return self.boundary == "walls"
+        return self.cell.has_walls
 
     @property
     def has_gravity(self) -> bool:
         """Whether gravity acts (``g = gamma`` in reduced units)."""
-        return self.boundary == "walls"
+        return self.cell.has_gravity
 
     @property
     def n_small(self) -> int:
@@ -186,22 +201,13 @@ class Scene:
 
     @property
     def contact_force_threshold(self) -> float:
-        """MODEL.md's f_c = sqrt(F_max m_s g): a weaker touch is no contact."""
+        """the model's (docs/model.md) f_c = sqrt(F_max m_s g): a weaker touch is no contact."""
         return math.sqrt(self.fmax * self.gamma)
 
     @property
     def max_frequency(self) -> float:
         """Largest contact frequency sqrt(k / m_eff) over wall and pair contacts present."""
-        d = np.unique(self.diameters)
-        w2 = 0.0
-        for a in d:
-            if self.has_walls:
-                w2 = max(w2, 4.0 * self.wall_energy / a**2 / a**2)
-            for b in d:
-                s = 0.5 * (a + b)
-                mu = a * a * b * b / (a * a + b * b)
-                w2 = max(w2, 1.0 / s**2 / mu)
-        return math.sqrt(w2)
+        return self.cell.max_frequency(self.diameters, self.wall_energy)
 
     # --- storage -------------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -1,4 +1,4 @@
-"""Uniform random starts: whole-configuration rejection (MODEL.md, protocol step 1)."""
+"""Uniform random starts: whole-configuration rejection (docs/model.md, "Uniform random start")."""
 
 from __future__ import annotations
 

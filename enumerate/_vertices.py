@@ -99,13 +99,16 @@ class _Geometry:
         self.size = self.n_pairs + 4 * n
         radius = 0.5 * scene.diameters
         self.contact = 0.5 * (scene.diameters[self.i] + scene.diameters[self.j])
-        self.offset = np.concatenate([-radius, scene.width - radius, -radius, ceiling - radius])
+        # the boundary's walls (gap of a centre: sign x[axis] + origin), then the ceiling
+        planes = scene.cell.wall_planes() + ((1, -1.0, float(ceiling)),)
+        self.offset = np.concatenate([origin - radius if origin else -radius
+                                      for _, _, origin in planes])
         self.wall_jac = np.zeros((4 * n, 2 * n))
         disks = np.arange(n)
-        for side, sign, axis in ((0, 1.0, 0), (1, -1.0, 0), (2, 1.0, 1), (3, -1.0, 1)):
+        for side, (axis, sign, _) in enumerate(planes):
             self.wall_jac[side * n + disks, 2 * disks + axis] = sign
-        self.wall_coord = np.concatenate([2 * disks, 2 * disks, 2 * disks + 1, 2 * disks + 1])
-        self.wall_sign = np.repeat([1.0, -1.0, 1.0, -1.0], n)
+        self.wall_coord = np.concatenate([2 * disks + axis for axis, _, _ in planes])
+        self.wall_sign = np.repeat([sign for _, sign, _ in planes], n)
         self.pair_index = -np.ones((n, n), dtype=np.intp)
         self.pair_index[self.i, self.j] = self.pair_index[self.j, self.i] = np.arange(self.n_pairs)
         self.grad_energy = np.zeros(2 * n)
@@ -129,8 +132,9 @@ class _Geometry:
         """Map constraint indices under disk ``i -> perm[i]`` and, if mirrored, left <-> right."""
         n, table = self.n, np.empty(self.size, dtype=np.intp)
         table[:self.n_pairs] = self.pair_index[perm[self.i], perm[self.j]]
+        swap = self.scene.cell.mirror_walls
         for side in range(4):
-            target = (1 - side) if (mirrored and side < 2) else side
+            target = swap[side] if (mirrored and side < len(swap)) else side
             table[self.n_pairs + side * n + np.arange(n)] = self.n_pairs + target * n + perm
         return table
 
@@ -620,20 +624,19 @@ def _matches(scene, target, query, mirror):
     found = []
     target = np.ascontiguousarray(target, dtype=np.float64)
     query = np.ascontiguousarray(query, dtype=np.float64)
-    for mirrored in ((False, True) if mirror else (False,)):
+    for mirrored, image in enumerate(scene.cell.images(query, mirror)):
         perm = np.empty(scene.n, dtype=np.intp)
-        if _match_kernel(target, query, scene.species, float(scene.width), mirrored,
-                         MATCH_TOL**2, perm):
-            found.append((perm, mirrored))
+        if _match_kernel(target, image, scene.species, MATCH_TOL**2, perm):
+            found.append((perm, bool(mirrored)))
     return found
 
 
 @jit
-def _match_kernel(target, query, species, width, mirrored, tol2, perm):
+def _match_kernel(target, query, species, tol2, perm):
     n = query.shape[0]
     taken = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        qx = width - query[i, 0] if mirrored else query[i, 0]
+        qx = query[i, 0]
         qy = query[i, 1]
         perm[i] = -1
         for j in range(n):

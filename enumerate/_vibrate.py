@@ -172,16 +172,14 @@ def vibrate_cycle(scene: Scene, positions, protocol: Vibrated, rng: np.random.Ge
     pos = _check_positions(scene, positions)
     k = kernels_for(scene)
     vel = np.zeros_like(pos)
-    diam, mass = scene.diameters, scene.masses
+    params = scene.params
     phases = rng.uniform(0.0, 2.0 * math.pi, size=2)
     moving = iter(phases)
     for name, amplitude, omega, steps, stage_dt in protocol.stages(scene):
         phase = next(moving) if amplitude > 0 else 0.0
-        before = (k.potential_energy(pos, diam, mass, scene.width, scene.gravity, scene.wall_energy)
-                  + 0.5 * float(np.sum(mass[:, None] * vel * vel)))
-        work, after = k.vibrate(pos, vel, diam, mass, scene.width, scene.gravity,
-                                scene.wall_energy, scene.damping, stage_dt, steps, amplitude,
-                                omega, phase)
+        before = (k.potential_energy(pos, params)
+                  + 0.5 * float(np.sum(params.mass[:, None] * vel * vel)))
+        work, after = k.vibrate(pos, vel, params, stage_dt, steps, amplitude, omega, phase)
         if not (np.all(np.isfinite(pos)) and math.isfinite(after)):
             raise TimeStepError(f"time_step: the {name} stage blew up; its dt = {stage_dt:.3g} "
                                 f"is too large")

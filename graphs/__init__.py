@@ -2,7 +2,7 @@
 
 The NetworkX layer: :func:`contact_network` turns a packing into a coloured graph (rattlers left
 out), :func:`canonical_key` gives it an exact key (nauty's certificate), :func:`distance` is
-MODEL.md's Delta R, and the queries group states by network, find motifs and count contacts;
+the model's (docs/model.md) Delta R, and the queries group states by network, find motifs and count contacts;
 :func:`transition_graph` joins states by the single-contact moves of the hard-disk walk.
 It works on in-memory arrays and never reads a store.
 """

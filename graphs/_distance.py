@@ -1,4 +1,4 @@
-"""Distances between packings in configuration space (MODEL.md, Delta R)."""
+"""Distances between packings in configuration space (docs/model.md, Delta R)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from ._fast import row_minimum
 
 __all__ = ["distance", "nearest", "SAME_MICROSTATE"]
 
-#: Delta R* of MODEL.md: two packings closer than this are one microstate.
+#: Delta R* of docs/model.md: two packings closer than this are one microstate.
 SAME_MICROSTATE = 0.01
 
 
@@ -27,11 +27,8 @@ def _rattlers(scene, positions, rattlers):
     return r
 
 
-def _cost(scene, a, b, ra, rb, mirror_b: bool):
+def _cost(scene, a, b, ra, rb):
     """Squared distances between non-rattlers of ``a`` and ``b`` (inf across species)."""
-    if mirror_b:
-        b = b.copy()
-        b[:, 0] = scene.width - b[:, 0]
     species = scene.species
     sa, sb = species[~ra], species[~rb]
     cost = ((a[~ra][:, None, :] - b[~rb][None, :, :]) ** 2).sum(axis=2)
@@ -59,15 +56,16 @@ def _squared_min(scene, a, b, ra, rb, mirror: bool) -> float:
     """
     species = scene.species
     best, pending = math.inf, []
-    for m in ((False, True) if mirror else (False,)):
-        low, distinct = row_minimum(a, b, ra, rb, species, scene.width, m)
+    images = scene.cell.images(b, mirror)
+    for m, image in enumerate(images):
+        low, distinct = row_minimum(a, image, ra, rb, species)
         if distinct:
             best = min(best, low)
         else:
             pending.append((low, m))
     for low, m in sorted(pending):
         if low < best:
-            best = min(best, _assignment(*_cost(scene, a, b, ra, rb, m)))
+            best = min(best, _assignment(*_cost(scene, a, images[m], ra, rb)))
     return best
 
 

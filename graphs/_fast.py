@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from mspackings.enumerate._jit import jit
+from mspackings.enumerate import jit
 
 
 @jit
-def row_minimum(a, b, ra, rb, species, width, mirror):
+def row_minimum(a, b, ra, rb, species):
     """Sum over non-rattlers of ``a`` of the squared distance to the nearest same-species
-    non-rattler of ``b`` (mirrored when asked), and whether those nearest disks are all distinct.
+    non-rattler of ``b`` (an image of a packing: the caller mirrors it, see
+    ``Walls.images``), and whether those nearest disks are all distinct.
 
     The sum bounds every assignment from below; when the nearest disks are distinct it is the
     optimal assignment itself.
@@ -27,8 +28,7 @@ def row_minimum(a, b, ra, rb, species, width, mirror):
         for j in range(n):
             if rb[j] or species[j] != species[i]:
                 continue
-            bx = width - b[j, 0] if mirror else b[j, 0]
-            dx = a[i, 0] - bx
+            dx = a[i, 0] - b[j, 0]
             dy = a[i, 1] - b[j, 1]
             d2 = dx * dx + dy * dy
             if d2 < best:

@@ -1,4 +1,4 @@
-"""Contact networks of packings (MODEL.md, "Identity of states": the contact-network view)."""
+"""Contact networks of packings (docs/model.md, "Identity of states": the contact-network view)."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def contact_network(scene: Scene, positions, rattlers=None) -> nx.Graph:
         One node per non-rattler disk, labelled by its index, with attributes ``kind="disk"``,
         ``species`` (0 small, 1 large), ``diameter`` and ``position``; one node per touched wall,
         ``"left"``, ``"right"`` or ``"bottom"``, with ``kind="wall"``; one edge per contact of
-        MODEL.md (normal force above ``sqrt(fmax m_s g)``) with attributes ``overlap`` (in
+        docs/model.md (normal force above ``sqrt(fmax m_s g)``) with attributes ``overlap`` (in
         sigma_s) and ``force``. Graph attribute ``n`` is the scene's number of disks.
     """
     pos = np.asarray(positions, dtype=np.float64)
@@ -46,13 +46,13 @@ def contact_network(scene: Scene, positions, rattlers=None) -> nx.Graph:
     for (i, j), f in zip(pairs, pair_force):
         if rattlers[i] or rattlers[j]:
             continue
-        overlap = 0.5 * (d[i] + d[j]) - float(np.hypot(*(pos[i] - pos[j])))
+        overlap = 0.5 * (d[i] + d[j]) - float(np.hypot(*scene.cell.displacement(pos[i], pos[j])))
         g.add_edge(int(i), int(j), overlap=overlap, force=float(f))
     for (i, w), f in zip(walls, wall_force):
         if rattlers[i]:
             continue
         name = WALLS[w]
-        h = (pos[i, 0], scene.width - pos[i, 0], pos[i, 1])[w]
+        h = scene.cell.wall_gaps(pos[i])[w]
         g.add_node(name, kind="wall")
         g.add_edge(int(i), name, overlap=0.5 * d[i] - float(h), force=float(f))
     return g

@@ -1,6 +1,6 @@
 """Mechanical stability: Hessian, dynamical matrix, rattlers, the MS test, spectral identity.
 
-:func:`analyze` decides whether a relaxed packing is mechanically stable (MODEL.md) and gives
+:func:`analyze` decides whether a relaxed packing is mechanically stable (docs/model.md) and gives
 its spectrum over the non-rattlers; :func:`same_spectrum` and :class:`SpectrumIndex` identify
 states by that spectrum; :func:`stiffness_threshold` follows a packing in gamma to its gamma*; :func:`soften` carries a
 hard-disk vertex to the scene's gamma and :func:`escape_moves` looks for neighbouring states.

@@ -1,4 +1,4 @@
-"""Hessian, dynamical matrix, rattlers and the MS test (MODEL.md, "Mechanical stability")."""
+"""Hessian, dynamical matrix, rattlers and the MS test (docs/model.md, "Mechanical stability")."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, zero_tolerance
-from mspackings.enumerate._kernels import kernels_for
+from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, Walls,
+                                  kernels_for, zero_tolerance)
 
 __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance",
            "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK"]
@@ -17,7 +17,8 @@ RATTLER_WEIGHT = 1e-3
 #: A packing is force-balanced when every net force is below FORCE_SLACK * fmax.
 FORCE_SLACK = 1.0
 
-WALLS = ("left", "right", "bottom")
+#: Wall names, indexed by the wall column of :func:`contacts` (the boundary's order).
+WALLS = Walls.walls
 
 NOT_BALANCED = "not force-balanced"
 NEGATIVE = "negative eigenvalue"
@@ -40,7 +41,7 @@ def _contact_force(scene: Scene, contact_force):
 
 def hessian(scene: Scene, positions, *, contact_force: float | None = None,
             rattlers=None) -> np.ndarray:
-    """Hessian (2n, 2n) of the pair and wall energy over MODEL.md's contacts.
+    """Hessian (2n, 2n) of the pair and wall energy over the model's (docs/model.md) contacts.
 
     Analytic: for a pair, ``V'' n n^T + (V'/r)(I - n n^T)`` (stiffness and stress terms); for a
     wall, ``4 eps_w / d_i^2`` along its normal. Gravity is linear and adds nothing. Rows are
@@ -59,8 +60,7 @@ def hessian(scene: Scene, positions, *, contact_force: float | None = None,
     pos = _positions(scene, positions)
     keep = np.ones(scene.n, dtype=bool) if rattlers is None else ~np.asarray(rattlers, dtype=bool)
     out = np.empty((2 * scene.n, 2 * scene.n))
-    kernels_for(scene).hessian(pos, scene.diameters, scene.width, scene.wall_energy,
-                               _contact_force(scene, contact_force), keep, out)
+    kernels_for(scene).hessian(pos, scene.params, _contact_force(scene, contact_force), keep, out)
     return out
 
 
@@ -89,7 +89,7 @@ def contacts(scene: Scene, positions, *, contact_force: float | None = None):
     """
     pos = _positions(scene, positions)
     pairs, pair_force, walls, wall_force = kernels_for(scene).contact_list(
-        pos, scene.diameters, scene.width, scene.wall_energy, _contact_force(scene, contact_force))
+        pos, scene.params, _contact_force(scene, contact_force))
     return pairs, walls, pair_force, wall_force
 
 
@@ -141,7 +141,7 @@ def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
 
 
 def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
-    """Remove rattlers round by round (MODEL.md's gravity-correct rule).
+    """Remove rattlers round by round (the model's (docs/model.md) gravity-correct rule).
 
     ``eig`` is the decomposition of D over all disks (round 0). Returns the rattler mask and the
     ascending eigenvalues of D over the rest (None if none left).
@@ -173,7 +173,7 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
             force_tolerance: float | None = None) -> Analysis:
     """Decide whether a relaxed packing is mechanically stable and give its spectrum.
 
-    Follows MODEL.md: contacts are touches whose normal force exceeds ``sqrt(fmax m_s g)``; a
+    Follows docs/model.md: contacts are touches whose normal force exceeds ``sqrt(fmax m_s g)``; a
     negative eigenvalue of D over all disks means not MS; rattlers (fewer than three contacts and
     a zero-mode weight above ``RATTLER_WEIGHT``) are removed round by round, D rebuilt each time;
     the packing is MS when D over the N' non-rattlers has 2N' eigenvalues above lambda_0.
@@ -204,8 +204,7 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     """
     pos = _positions(scene, positions)
     fc = np.empty_like(pos)
-    worst = float(np.sqrt(kernels_for(scene).conservative_forces(
-        pos, scene.diameters, scene.masses, scene.width, scene.gravity, scene.wall_energy, fc)))
+    worst = float(np.sqrt(kernels_for(scene).conservative_forces(pos, scene.params, fc)))
     pairs, walls, _, _ = contacts(scene, pos, contact_force=contact_force)
     no_rattlers = np.zeros(scene.n, dtype=bool)
     empty = np.zeros(0)
@@ -222,6 +221,6 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
     if lam[0] < -lam0:
         return Analysis(False, rattler, lam, pairs, walls, NEGATIVE, worst)
-    if lam[0] <= lam0:
+    if lam[scene.cell.zero_modes] <= lam0:  # beyond the boundary's trivial zero modes
         return Analysis(False, rattler, lam, pairs, walls, ZERO_MODE, worst)
     return Analysis(True, rattler, lam, pairs, walls, None, worst)

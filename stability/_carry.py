@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from mspackings.enumerate import (Relaxed, Scene, constraint_labels, constraints, minimize,
-                                  relax)
+                                  pair_compliance, relax, wall_compliance)
 
 from ._analysis import _sub, analyze, dynamical_matrix
 
@@ -71,8 +71,8 @@ def soften(scene: Scene, positions, active=None, forces=None) -> Relaxed:
         labels = constraint_labels(scene.n)
         radius = 0.5 * scene.diameters
         compliance = np.array([
-            (0.5 * (scene.diameters[labels[k][1]] + scene.diameters[labels[k][2]])) ** 2
-            if labels[k][0] == "pair" else radius[labels[k][1]] ** 2 / scene.wall_energy
+            pair_compliance(0.5 * (scene.diameters[labels[k][1]] + scene.diameters[labels[k][2]]))
+            if labels[k][0] == "pair" else wall_compliance(radius[labels[k][1]], scene.wall_energy)
             for k in active])
         overlap = scene.gravity * np.asarray(forces, dtype=np.float64) * compliance
         # square and non-singular at a vertex; least squares at a degenerate point
@@ -139,8 +139,6 @@ def escape_moves(scene: Scene, positions, modes: int = ESCAPE_MODES,
         shape /= np.abs(shape).max()
         for amplitude in amplitudes:
             for sign in (1.0, -1.0):
-                moved = pos + sign * float(amplitude) * shape
-                moved[:, 0] = np.clip(moved[:, 0], radius, scene.width - radius)
-                moved[:, 1] = np.maximum(moved[:, 1], radius)
+                moved = scene.cell.confine(pos + sign * float(amplitude) * shape, radius)
                 out.append(relax(scene, moved))
     return out

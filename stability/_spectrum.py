@@ -1,4 +1,4 @@
-"""Spectral identity of states (MODEL.md, "Identity of states") and a look-up index."""
+"""Spectral identity of states (docs/model.md, "Identity of states") and a look-up index."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Stiffness threshold gamma* of one MS packing (MODEL.md, "Stiffness threshold gamma*")."""
+"""Stiffness threshold gamma* of one MS packing (docs/model.md, "Stiffness threshold")."""
 
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
     if not first.stable:
         return StiffnessPath(math.nan, np.zeros(0), np.zeros((0, 2)), (), f"not MS at the scene's gamma ({first.reason})")
     mobile = ~first.rattlers
-    mirror = pos[mobile, 0].mean() > 0.5 * scene.width
+    mirror = scene.cell.folds(pos[mobile, 0].mean())
     changes: list = []
 
     def attempt(p, contacts, gamma):
@@ -128,9 +128,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
 
     def centroid(p):
         c = p[mobile].mean(axis=0)
-        if mirror:
-            c[0] = scene.width - c[0]
-        return c
+        return scene.cell.mirror(c) if mirror else c
 
     pos, contacts, gamma, bad, why = sweep(pos, first.contact_set(), scene.gamma, gamma_min,
                                            lambda g, p: None)

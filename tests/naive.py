@@ -1,4 +1,4 @@
-"""Slow, obvious reference implementations of the model (MODEL.md), for tests only.
+"""Slow, obvious reference implementations of the model (docs/model.md), for tests only.
 
 Nothing here is shared with the package: plain Python loops over the formulas as written.
 """
@@ -57,7 +57,7 @@ def rejection_start(rng, diam, width, height):
 
 
 def one_by_one_start(rng, diam, width, height):
-    """The biased sampler MODEL.md warns of: re-draw only the disk that overlaps."""
+    """The biased sampler docs/model.md warns of: re-draw only the disk that overlaps."""
     n = len(diam)
     a = np.asarray(diam) / 2
     pos = np.zeros((n, 2))

@@ -299,7 +299,7 @@ def test_a_commit_writes_the_root_attributes_once_and_last(tmp_path, monkeypatch
 
 
 def _naive_spectral_states(scene, seed, trials):
-    """States by MODEL.md's spectral rule, written plainly: each MS trial joins the
+    """States by the model's (docs/model.md) spectral rule, written plainly: each MS trial joins the
     lowest-numbered state whose first spectrum has its length and every eigenvalue within 1e-6."""
     from mspackings.enumerate import Deposition
     from mspackings.workflows._batch import run_batch

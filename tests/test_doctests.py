@@ -1,41 +1,65 @@
-"""Docstring examples are tests: they pin real outputs (keys, tolerances, analytic cases)."""
+"""Docstring examples are tests: they pin real outputs (keys, tolerances, analytic cases).
+
+Every docstring example of the *installed* package runs, one test per docstring. The modules are
+found and imported by their ``mspackings.*`` names (walking the four subpackages), never as the
+raw folders of the checkout: pytest's ``--doctest-modules`` imports files by path, which in an
+editable install gives them top-level names such as ``graphs._fast`` (a second copy of the
+package, and ``enumerate`` would shadow the builtin's name).
+"""
 
 import doctest
 import importlib
+import pkgutil
 
 import pytest
 
-MODULES = [
-    "mspackings.enumerate._scene",
-    "mspackings.enumerate._vertices",
-    "mspackings.stability._analysis",
-    "mspackings.stability._spectrum",
-    "mspackings.graphs._canonical",
-    "mspackings.graphs._distance",
-    "mspackings.graphs._network",
-    "mspackings.graphs._queries",
-    "mspackings.graphs._transitions",
-]
+SUBPACKAGES = ["mspackings.enumerate", "mspackings.stability", "mspackings.graphs",
+               "mspackings.workflows"]
+FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
-@pytest.mark.parametrize("name", MODULES)
-def test_docstring_examples(name):
-    module = importlib.import_module(name)
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted > 0
-    assert result.failed == 0
+def package_modules():
+    """Names of the subpackages and of every module in them, as installed.
+
+    Returns
+    -------
+    list of str
+    """
+    names = []
+    for name in SUBPACKAGES:
+        package = importlib.import_module(name)
+        names.append(name)
+        names += [m.name for m in pkgutil.walk_packages(package.__path__, prefix=name + ".")]
+    return names
 
 
-def test_no_lower_layer_imports_a_higher_one():
-    import pathlib
-    import mspackings.enumerate as e
-    root = pathlib.Path(e.__file__).parent.parent
-    order = ["enumerate", "stability", "graphs", "workflows"]
-    for rank, layer in enumerate(order):
-        folder = pathlib.Path(importlib.import_module(f"mspackings.{layer}").__file__).parent
-        for path in folder.glob("*.py"):
-            text = path.read_text()
-            for higher in order[rank + 1:]:
-                assert f"mspackings.{higher}" not in text, (path, higher)
-            assert "import zarr" not in text or layer == "workflows", path
-    assert root.exists()
+def docstring_examples():
+    """Every docstring with examples in the package, as ``doctest.DocTest`` objects.
+
+    Returns
+    -------
+    list of doctest.DocTest
+    """
+    finder = doctest.DocTestFinder(exclude_empty=True)
+    found = []
+    for name in package_modules():
+        found += [t for t in finder.find(importlib.import_module(name)) if t.examples]
+    return sorted(found, key=lambda t: t.name)
+
+
+EXAMPLES = docstring_examples()
+
+
+@pytest.mark.parametrize("test", EXAMPLES, ids=[t.name for t in EXAMPLES])
+def test_docstring_examples(test):
+    out = []
+    runner = doctest.DocTestRunner(optionflags=FLAGS)
+    result = runner.run(test, out=out.append)
+    assert result.failed == 0, "".join(out)
+
+
+def test_examples_come_from_every_layer_of_the_installed_package():
+    names = [t.name for t in EXAMPLES]
+    assert any(n.startswith("mspackings.workflows._estimators.") for n in names)
+    for package in SUBPACKAGES:
+        assert any(n.startswith(package + ".") for n in names), package

@@ -11,6 +11,7 @@ from scipy import stats
 from mspackings.enumerate import (Deposition, Scene, StartError, TimeStepError, acceptance_rate,
                                   fmax_floor, random_start, relax, run_trials, time_step, trial_rng)
 from mspackings.enumerate import _kernels
+from mspackings.enumerate import Params
 from mspackings.enumerate._kernels import BUDGET, kernels
 
 N7 = dict(n=7, width=4.25314)
@@ -33,7 +34,7 @@ def test_scene_default_height_follows_the_40_percent_rule():
     s5 = Scene(n=5, width=2.65)
     area = np.sum(np.pi / 4 * s5.diameters**2)
     assert s5.height == pytest.approx(area / (0.4 * 2.65))
-    assert area / (2.65 * 2.65) > 0.6  # MODEL.md: 69 % of the square
+    assert area / (2.65 * 2.65) > 0.6  # docs/model.md: 69 % of the square
 
 
 def test_scene_round_trips_through_a_dict():
@@ -98,10 +99,11 @@ def test_forces_are_minus_the_gradient_of_an_independent_energy(rng, walls):
     for _ in range(20):
         pos = _random_overlapping(rng, 6, 3.0, d)
         fc = np.empty_like(pos)
-        k.conservative_forces(pos, d, m, 3.0, scene.gamma if walls else 0.0, 2.0, fc)
+        p = Params(d, m, 3.0, scene.gamma if walls else 0.0, 2.0, 0.25, scene.fmax)
+        k.conservative_forces(pos, p, fc)
         ref = naive.fd_forces(pos, d, m, 3.0, scene.gamma, walls=walls)
         np.testing.assert_allclose(fc, ref, atol=1e-7)
-        e = k.potential_energy(pos, d, m, 3.0, scene.gamma if walls else 0.0, 2.0)
+        e = k.potential_energy(pos, p)
         assert e == pytest.approx(naive.energy(pos, d, m, 3.0, scene.gamma, walls=walls), rel=1e-12)
 
 
@@ -109,17 +111,17 @@ def test_energy_is_conserved_without_damping_to_second_order_in_dt():
     scene = Scene(n=4, width=2.5, damping=0.0, gamma=0.01)
     k = kernels(True, True, False)
     d, m = scene.diameters, scene.masses
+    p = scene.params._replace(fmax=0.0)
     start = np.array([[0.6, 0.6], [1.8, 0.7], [1.0, 1.7], [1.9, 2.0]])
     errors = []
     for dt in (0.04, 0.02):
         pos, vel = start.copy(), np.zeros_like(start)
-        e0 = k.potential_energy(pos, d, m, 2.5, scene.gamma, 2.0)
+        e0 = k.potential_energy(pos, p)
         worst, lowest = 0.0, np.inf
         for _ in range(int(round(30 / dt))):  # falls and collisions, before chaos sets in
-            status, _, _ = k.integrate(pos, vel, d, m, 2.5, scene.gamma, 2.0, 0.0, 0.0, dt, 1,
-                                       1e9, 0.0, 1, 1)
+            status, _, _ = k.integrate(pos, vel, p, dt, 1, 1e9, 0.0, 1, 1)
             assert status == BUDGET
-            e = k.potential_energy(pos, d, m, 2.5, scene.gamma, 2.0) + 0.5 * np.sum(m[:, None] * vel**2)
+            e = k.potential_energy(pos, p) + 0.5 * np.sum(m[:, None] * vel**2)
             worst = max(worst, abs(e - e0) / e0)
             lowest = min(lowest, pos[:, 1].min())
         assert lowest < 0.5  # a disk did hit the floor
@@ -305,18 +307,17 @@ def test_newton_refuses_a_balanced_saddle():
     from mspackings.stability import dynamical_matrix
     scene = Scene(n=2, width=3.0, ratio=1.0)
     k = kernels(True, True, True)
-    d, m = scene.diameters, scene.masses
     column = _balanced_column(scene)
     fc = np.empty_like(column)
-    assert math.sqrt(k.conservative_forces(column, d, m, 3.0, scene.gravity, 2.0, fc)) < 1e-15
+    assert math.sqrt(k.conservative_forces(column, scene.params, fc)) < 1e-15
     assert np.linalg.eigvalsh(dynamical_matrix(scene, column))[0] < -1e-4  # a saddle
     # started on the column itself Newton converges at once: only the curvature can refuse it
     trial = column.copy()
-    assert not k.newton(trial, d, m, 3.0, scene.gravity, 2.0, scene.fmax, 36)
+    assert not k.newton(trial, scene.params, 36)
     np.testing.assert_array_equal(trial, column)
     near = column + [[0.0, 0.0], [1e-5, 0.0]]  # Newton from here converges onto the column
     trial = near.copy()
-    assert not k.newton(trial, d, m, 3.0, scene.gravity, 2.0, scene.fmax, 36)
+    assert not k.newton(trial, scene.params, 36)
     np.testing.assert_array_equal(trial, near)  # refused: left as it was
 
 
@@ -329,7 +330,7 @@ def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
     scene = Scene(n=1, width=2.0)
     g = scene.gravity
     rest = np.array([[1.0, 0.5 - g / 8]])
-    args = (scene.diameters, scene.masses, 2.0, g, 2.0)
+    args = (scene.params,)
     flags = (True, True, True)
     for vy, expected in ((0.45 * g / 4, True), (0.55 * g / 4, False)):
         assert _kernels._settles_at(rest, np.array([[0.0, vy]]), rest, *args, 0.0, *flags) is expected

@@ -13,7 +13,7 @@ import pytest
 
 from mspackings.enumerate import (STANDARD_GRAVITY, Scene, Vibrated, random_start, relax,
                                   run_chain, run_vibrated, time_step, trial_rng, vibrate_cycle)
-from mspackings.enumerate._kernels import kernels_for
+from mspackings.enumerate import kernels_for
 from mspackings.graphs import distance
 from mspackings.stability import analyze
 from mspackings.workflows import open_catalog, run_campaign
@@ -70,8 +70,7 @@ def _floor_energy_balance(dt):
     e0 = naive.energy(pos, d, m, scene.width, scene.gravity)  # independent of the kernels
     amp, omega, phase = 0.05, 0.6, 0.3
     steps = int(round(60.0 / dt))
-    work, e1 = k.vibrate(pos, vel, d, m, scene.width, scene.gravity, scene.wall_energy, 0.0, dt,
-                         steps, amp, omega, phase)
+    work, e1 = k.vibrate(pos, vel, scene.params, dt, steps, amp, omega, phase)
     # the floor at y_f is the plain model with every disk lowered by y_f, plus m g y_f each
     y_f = amp * (math.sin(omega * steps * dt + phase) - math.sin(phase))
     shifted = pos - [0.0, y_f]
@@ -96,10 +95,8 @@ def test_vibrated_floor_is_the_only_energy_source():
         k = kernels_for(scene)
         pos = random_start(scene, trial_rng(4, 2))
         vel = np.zeros_like(pos)
-        e0 = k.potential_energy(pos, scene.diameters, scene.masses, scene.width, scene.gravity,
-                                scene.wall_energy)
-        work, e1 = k.vibrate(pos, vel, scene.diameters, scene.masses, scene.width, scene.gravity,
-                             scene.wall_energy, damping, 0.01, 5000, 0.0, 1.0, 0.0)
+        e0 = k.potential_energy(pos, scene.params)
+        work, e1 = k.vibrate(pos, vel, scene.params, 0.01, 5000, 0.0, 1.0, 0.0)
         assert work == 0.0
         if damping == 0.0:
             assert e1 == pytest.approx(e0, rel=1e-4)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mspackings.enumerate import Deposition, Scene, random_start, trial_rng
-from mspackings.enumerate._relax import _integrate
+from mspackings.enumerate import Deposition, Scene, random_start, relax, trial_rng
+
 from mspackings.stability import analyze, stiffness_threshold
 
 pytestmark = pytest.mark.slow
@@ -22,8 +22,8 @@ def test_newton_finish_agrees_with_plain_md_in_every_one_of_1000_trials():
     agree, failures = 0, []
     for k in range(1000):
         start = random_start(scene, trial_rng(2009, k))
-        fast = _integrate(scene, start.copy(), Deposition())
-        slow = _integrate(scene, start.copy(), Deposition(newton=False))
+        fast = relax(scene, start, Deposition())
+        slow = relax(scene, start, Deposition(newton=False))
         assert fast.converged and slow.converged
         a, b = analyze(scene, fast.positions), analyze(scene, slow.positions)
         ok = (np.array_equal(a.rattlers, b.rattlers) and a.contact_set() == b.contact_set()
@@ -54,7 +54,7 @@ def test_stiffness_thresholds_of_n7_packings():
 
 def test_default_campaign_is_the_same_on_one_and_two_workers(tmp_path):
     from mspackings.workflows import open_catalog, run_campaign
-    from mspackings.workflows.cli import DEFAULT_SCENE
+    from mspackings.workflows._validate import DEFAULT_SCENE
     scene = Scene(**DEFAULT_SCENE)
     a = run_campaign(scene, tmp_path / "two", seed=0, workers=2)
     b = run_campaign(scene, tmp_path / "one", seed=0, workers=1, batch_size=100)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene, minimize, relax, run_trials
+from mspackings.enumerate import Params
 from mspackings.enumerate._kernels import kernels
 from mspackings.stability import (SpectrumIndex, analyze, contacts, dynamical_matrix, hessian,
                                   same_spectrum, stiffness_threshold)
@@ -30,19 +31,20 @@ def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
     scene = Scene(n=6, width=3.0, gamma=0.01)
     k = kernels(walls, walls, True)
     d, m = scene.diameters, scene.masses
+    p01 = Params(d, m, scene.width, 0.01, 2.0, scene.damping, scene.fmax)
     h = 1e-6
     for _ in range(10):
         pos = _away_from_edges(rng, scene)
         hess = np.empty((12, 12))
-        k.hessian(pos, d, scene.width, 2.0, 0.0, np.ones(6, bool), hess)
+        k.hessian(pos, p01, 0.0, np.ones(6, bool), hess)
         fd = np.empty_like(hess)
         for c in range(12):
             p, q = pos.copy(), pos.copy()
             p.flat[c] += h
             q.flat[c] -= h
             fp, fq = np.empty_like(pos), np.empty_like(pos)
-            k.conservative_forces(p, d, m, scene.width, 0.01, 2.0, fp)
-            k.conservative_forces(q, d, m, scene.width, 0.01, 2.0, fq)
+            k.conservative_forces(p, p01, fp)
+            k.conservative_forces(q, p01, fq)
             fd[:, c] = -(fp - fq).ravel() / (2 * h)
         assert np.abs(hess - fd).max() < 1e-8 * max(1.0, np.abs(hess).max())
         np.testing.assert_array_equal(hess, hess.T)
@@ -62,7 +64,7 @@ def test_free_connected_cluster_has_exactly_two_zero_modes(rng):
         if g.number_of_nodes() < 6 or not nx.is_connected(g):
             continue
         hess = np.empty((12, 12))
-        k.hessian(pos, scene.diameters, 3.0, 2.0, 0.0, np.ones(6, bool), hess)
+        k.hessian(pos, scene.params, 0.0, np.ones(6, bool), hess)
         lam, vec = np.linalg.eigh(hess)
         zero = np.abs(lam) < 1e-10 * np.abs(lam).max()
         # translations are exact zero modes; unstressed rotations would need a balanced cluster

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import Deposition, Scene, Trials, Vibrated, run_chain, run_trials
+from mspackings.enumerate import Scene, Trials, Vibrated, run_chain, run_trials
 from mspackings.graphs import contacts_key
 from mspackings.stability import analyze
 
@@ -64,8 +64,9 @@ def _classify(scene_obj, trials, mirror):
 def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,
               mirror: bool = True) -> BatchResult:
     """Run trials ``start .. stop - 1`` and classify each; arguments are plain (picklable) data."""
+    from ._protocols import protocol_from_dict  # the registry (any deposition-like protocol)
     scene_obj = Scene.from_dict(scene)
-    protocol_obj = Deposition.from_dict(protocol)
+    protocol_obj = protocol_from_dict(protocol)
     t0 = time.perf_counter()
     trials = run_trials(scene_obj, seed, range(start, stop), protocol_obj)
     t1 = time.perf_counter()

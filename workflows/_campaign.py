@@ -1,9 +1,12 @@
-"""Saturation campaigns on Dask: batches of trials, merged in strict order into a Zarr catalog."""
+"""Saturation campaigns on Dask: blocks of trials, merged in strict order into a Zarr catalog.
+
+The loop knows protocols only through their registry entry (:mod:`._protocols`): its plan runs
+the blocks, its arrays are created with the store, and its commit rows are stored with each
+commit; settings are resolved and checked once, by :func:`._validate.prepare`.
+"""
 
 from __future__ import annotations
 
-import importlib.metadata
-import logging
 import math
 import os
 import shutil
@@ -12,47 +15,31 @@ import threading
 import time
 from contextlib import ExitStack
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
-import numpy as np
+from mspackings.enumerate import Scene
 
-from mspackings.enumerate import Deposition, Scene, Vibrated, acceptance_rate
-from mspackings.graphs import SAME_MICROSTATE, key_algorithm
-from mspackings.stability import SPECTRUM_TOLERANCE
-
-from ._batch import join_parts, run_batch, run_chain_part
 from ._catalog import Catalog
-from ._store import RULES_REVISION, CatalogStore, StoreError, _check_path, _read_attrs, store_lock
+from ._cluster import LocalClient
+from ._protocols import protocol_spec
+from ._provenance import identity_settings, versions
+from ._store import CatalogStore, check_store_path, store_lock
+from ._validate import check_int, check_number, prepare
 
-__all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "CampaignInterrupted"]
+__all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "CampaignInterrupted",
+           "DEFAULT_BATCH", "DEFAULT_COMMIT_INTERVAL", "DEFAULT_MIN_TRIALS",
+           "DEFAULT_MAX_TRIALS", "DEFAULT_SATURATION_FACTOR", "DEFAULT_WORKERS"]
 
 DEFAULT_BATCH = 32
 DEFAULT_COMMIT_INTERVAL = 5.0
+DEFAULT_MIN_TRIALS = 100
+DEFAULT_MAX_TRIALS = 10_000_000
+#: The factor of the saturation rule (docs/model.md): trials done >= 10 x the newest state's trial.
+DEFAULT_SATURATION_FACTOR = 10.0
+DEFAULT_WORKERS = 2
 
 
 class CampaignInterrupted(Exception):
     """Raised inside the loop by SIGINT/SIGTERM; the campaign commits and returns."""
-
-
-def versions() -> dict:
-    """Versions of the package and of the libraries whose behaviour a store depends on."""
-    out = {}
-    for name, dist in (("mspackings", "mspackings"), ("numpy", "numpy"), ("numba", "numba"),
-                       ("dask", "dask"), ("distributed", "distributed"), ("zarr", "zarr"),
-                       ("networkx", "networkx"), ("pynauty", "pynauty")):
-        try:
-            out[name] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = None
-    return out
-
-
-def identity_settings(mirror: bool = True) -> dict:
-    """The identity conventions a store records."""
-    v = versions()
-    return {"spectral_tolerance": SPECTRUM_TOLERANCE, "mirror": bool(mirror),
-            "same_microstate": SAME_MICROSTATE, "graph_key_algorithm": key_algorithm(),
-            "pynauty": v["pynauty"], "networkx": v["networkx"]}
 
 
 @dataclass(frozen=True)
@@ -85,75 +72,19 @@ class CampaignResult:
                 "trials_per_second": self.trials_per_second}
 
 
-def _check_int(name, value, low):
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return value
-
-
-#: The campaign protocols by their stored name.
-PROTOCOLS = {Deposition.name: Deposition, Vibrated.name: Vibrated}
-
-
-def protocol_from_dict(data: dict):
-    """The protocol object a store's ``protocol`` attribute describes."""
-    name = data.get("name")
-    if name not in PROTOCOLS:
-        raise StoreError(f"protocol {name!r} cannot run a campaign; campaign protocols are "
-                         f"{', '.join(sorted(PROTOCOLS))}")
-    return PROTOCOLS[name].from_dict(data)
-
-
 @dataclass
 class _Run:
     catalog: Catalog
     store: CatalogStore
     wall_before: float
-    chain_starts: object = None  # (K, n, 2) at a vibrated resume: the stored commit's row
+    last_rows: dict  # the protocol's ``commits/`` rows of the last commit (a resume), or {}
 
 
-def _prepare(path: Path, scene, seed, protocol, mirror):
-    """Validate against an existing store or the new settings; nothing is written here."""
-    if path.is_dir() and not any(path.iterdir()):
-        pass  # an empty directory: a new store
-    elif path.exists():
-        attrs = _read_attrs(path)
-        revision = attrs.get("rules_revision", 1)
-        if revision != RULES_REVISION:
-            raise StoreError(f"store {str(path)!r} was made under rules revision {revision}, this "
-                             f"version runs revision {RULES_REVISION}; resuming would mix two "
-                             f"rules in one trial log: start a new store")
-        stored_scene = Scene.from_dict(attrs["scene"])
-        if scene is not None and scene.to_dict() != stored_scene.to_dict():
-            diff = sorted(k for k, v in scene.to_dict().items() if attrs["scene"].get(k) != v)
-            raise StoreError(f"scene differs from the store's in {', '.join(diff)}; a resumed "
-                             f"campaign keeps its scene")
-        if seed is not None and seed != attrs["seed"]:
-            raise StoreError(f"seed {seed} differs from the store's seed {attrs['seed']}")
-        stored_protocol = protocol_from_dict(attrs["protocol"])
-        if protocol is not None and protocol.to_dict() != stored_protocol.to_dict():
-            raise StoreError("protocol differs from the store's; a resumed campaign keeps its protocol")
-        if mirror is not None and bool(mirror) != attrs["identity"]["mirror"]:
-            raise StoreError("mirror convention differs from the store's")
-        return stored_scene, attrs["seed"], stored_protocol, attrs["identity"]["mirror"], True
-    if scene is None:
-        raise ValueError("scene is required for a new store")
-    acceptance_rate(scene)  # a scene whose start cannot be drawn is refused before any write
-    seed = 0 if seed is None else seed
-    _check_int("seed", seed, 0)
-    protocol = protocol or Deposition()
-    if not isinstance(protocol, tuple(PROTOCOLS.values())):
-        raise ValueError(f"protocol must be a Deposition or a Vibrated protocol, got "
-                         f"{type(protocol).__name__}")
-    if isinstance(protocol, Vibrated):
-        protocol.stages(scene)  # refuses a scene the protocol cannot run
-    return scene, seed, protocol, True if mirror is None else bool(mirror), False
-
-
-def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=None,
-                 protocol: Deposition | None = None, batch_size: int = DEFAULT_BATCH,
-                 min_trials: int = 100, max_trials: int = 10_000_000,
-                 saturation_factor: float = 10.0, workers: int = 2,
+def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, client=None,
+                 protocol=None, batch_size: int = DEFAULT_BATCH,
+                 min_trials: int = DEFAULT_MIN_TRIALS, max_trials: int = DEFAULT_MAX_TRIALS,
+                 saturation_factor: float = DEFAULT_SATURATION_FACTOR,
+                 workers: int = DEFAULT_WORKERS,
                  commit_interval: float = DEFAULT_COMMIT_INTERVAL, mirror: bool | None = None,
                  progress=None, handle_signals: bool = True) -> CampaignResult:
     """Run or resume a saturation campaign into a Zarr catalog store.
@@ -165,8 +96,10 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
 
     Parameters
     ----------
-    scene : Scene or None
-        The system; ``None`` resumes an existing store with its own scene.
+    scene : Scene, dict or None
+        The system. On a resume ``None`` takes the store's scene and anything given must match
+        it; for a new store a dict of Scene options completes the default scene
+        (``_validate.DEFAULT_SCENE``: N = 4, width 2.65).
     store : str or path-like
         Store directory; created if missing, resumed if it holds a catalog.
     seed : int, optional
@@ -174,14 +107,15 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
     client : distributed.Client, optional
         The caller's Dask client; default a local cluster of ``workers`` processes with one
         thread each.
-    protocol : Deposition or Vibrated, optional
-        Default ``Deposition()``; must match a resumed store's. With :class:`Vibrated`, trial
+    protocol : settings of a registered protocol, dict or None
+        Default ``Deposition()``; a dict holds settings and optionally ``name`` (see
+        ``_protocols``); must match a resumed store's. With :class:`Vibrated`, trial
         ``t = j K + c`` is cycle ``j`` of chain ``c``; Dask tasks then run blocks of cycles of
         groups of chains, each depending on the previous block of its group.
     batch_size, min_trials, max_trials : int
         Trials per Dask task; the bounds on the trial count.
     saturation_factor : float
-        The factor of the saturation rule (MODEL.md: 10).
+        The factor of the saturation rule (docs/model.md: 10).
     workers : int
         Worker processes of the local cluster (ignored with ``client``).
     commit_interval : float
@@ -197,79 +131,57 @@ def run_campaign(scene: Scene | None, store, *, seed: int | None = None, client=
     -------
     CampaignResult
     """
-    _check_int("batch_size", batch_size, 1)
-    _check_int("min_trials", min_trials, 0)
-    _check_int("max_trials", max_trials, 1)
-    _check_int("workers", workers, 1)
-    if not (isinstance(saturation_factor, (int, float)) and 1.0 <= saturation_factor < math.inf):
-        raise ValueError(f"saturation_factor must be a finite number >= 1, got {saturation_factor!r}")
-    if not (isinstance(commit_interval, (int, float)) and commit_interval >= 0):
-        raise ValueError(f"commit_interval must be a number >= 0, got {commit_interval!r}")
-    path = _check_path(store)
-    scene, seed, protocol, mirror, exists = _prepare(path, scene, seed, protocol, mirror)
+    check_int("batch_size", batch_size, 1)
+    check_int("min_trials", min_trials, 0)
+    check_int("max_trials", max_trials, 1)
+    check_int("workers", workers, 1)
+    check_number("saturation_factor", saturation_factor, 1.0)
+    check_number("commit_interval", commit_interval, 0.0)
+    scene, seed, protocol, mirror, attrs = prepare(store, scene, seed, protocol, mirror)
+    spec = protocol_spec(protocol)
+    path = check_store_path(store)
     with ExitStack() as stack:
-        if exists:
+        if attrs is not None:
             stack.enter_context(store_lock(path))
         if client is None:
-            client = stack.enter_context(_LocalClient(workers))
-        if exists:
-            writer = CatalogStore.open_for_resume(path)
+            client = stack.enter_context(LocalClient(workers))
+        if attrs is not None:
+            writer = CatalogStore.open_for_resume(path, attrs)
             stored = writer.read()
-            attrs = stored.attrs
-            catalog = Catalog.from_arrays(
-                scene, positions=stored.states["positions"], rattlers=stored.states["rattlers"],
-                eigenvalues=stored.states["eigenvalues"], first_trial=stored.states["first_trial"],
-                graph_key=stored.states["graph_key"], trial_state=stored.trials["state"],
-                trial_distance=stored.trials["distance"],
-                disagreements=attrs["identity_disagreements"]["trials"],
-                violations=attrs["spread_violations"]["trials"], mirror=mirror,
-                explored=stored.states["explored"], gamma_star=stored.states["gamma_star"],
-                explored_disagreements=attrs.get("explore", {}).get("disagreements", []))
-            wall_before = float(attrs["wall_seconds"])
-            chain_starts = (stored.commits["chain_positions"][-1]
-                            if "chain_positions" in stored.commits and attrs["n_commits"] else None)
+            catalog = Catalog.from_stored(scene, stored, mirror)
+            last_rows = ({name: stored.commits[name][-1] for name in
+                          (where.split("/")[1] for where in spec.arrays(scene.n, protocol)
+                           if where.startswith("commits/"))}
+                         if attrs["n_commits"] else {})
+            run = _Run(catalog, writer, float(attrs["wall_seconds"]), last_rows)
         else:
-            # build the new store beside its place and rename it in: a kill while creating
-            # leaves no half-made store at the path
-            building = path.parent / f".{path.name}.creating-{os.getpid()}"
-            shutil.rmtree(building, ignore_errors=True)
-            building.mkdir(parents=True)
-            stack.enter_context(store_lock(building))
-            writer = CatalogStore.create(building, scene.n, {
-                "scene": scene.to_dict(), "protocol": protocol.to_dict(), "seed": seed,
-                "identity": identity_settings(mirror), "versions": versions(),
+            writer = create_store(path, scene, seed, protocol, mirror, stack, {
                 "saturation_factor": saturation_factor,
                 "identity_disagreements": {"count": 0, "trials": []},
-                "spread_violations": {"count": 0, "trials": []}},
-                chains=protocol.chains if isinstance(protocol, Vibrated) else 0)
-            if path.is_dir():
-                path.rmdir()  # an empty directory given as the store (_prepare checked it)
-            os.rename(building, path)
-            writer = CatalogStore.reopen(path)
-            catalog = Catalog(scene, mirror=mirror)
-            wall_before = 0.0
-            chain_starts = None
-        run = _Run(catalog, writer, wall_before, chain_starts)
+                "spread_violations": {"count": 0, "trials": []}})
+            run = _Run(Catalog(scene, mirror=mirror), writer, 0.0, {})
         return _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials,
                      max_trials, saturation_factor, commit_interval, progress, handle_signals)
 
 
-class _LocalClient:
-    """A local cluster of worker processes, one thread each, BLAS limited to one thread."""
+def create_store(path, scene, seed, protocol, mirror, stack, attrs: dict) -> CatalogStore:
+    """A new store at ``path`` for a campaign or a walk, with the protocol's arrays.
 
-    def __init__(self, workers):
-        self.workers = workers
-
-    def __enter__(self):
-        from distributed import Client, LocalCluster
-        self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                    dashboard_address=None, silence_logs=logging.ERROR)
-        self.client = Client(self.cluster)
-        return self.client
-
-    def __exit__(self, *exc):
-        self.client.close()
-        self.cluster.close()
+    It is built beside its place (locked) and renamed in: a kill while creating leaves no
+    half-made store at the path.
+    """
+    building = path.parent / f".{path.name}.creating-{os.getpid()}"
+    shutil.rmtree(building, ignore_errors=True)
+    building.mkdir(parents=True)
+    stack.enter_context(store_lock(building))
+    CatalogStore.create(building, scene.n, {
+        "scene": scene.to_dict(), "protocol": protocol.to_dict(), "seed": seed,
+        "identity": identity_settings(mirror), "versions": versions(), **attrs},
+        protocol_spec(protocol).arrays(scene.n, protocol))
+    if path.is_dir():
+        path.rmdir()  # an empty directory given as the store (prepare checked it)
+    os.rename(building, path)
+    return CatalogStore.reopen(path)
 
 
 def _attrs(catalog: Catalog, factor: float) -> dict:
@@ -292,8 +204,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
 
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     args = (client, scene, protocol, seed, mirror, batch_size, max_trials, workers)
-    plan = (_ChainPlan(*args, catalog.trials_done, run.chain_starts)
-            if isinstance(protocol, Vibrated) else _BatchPlan(*args, catalog.trials_done))
+    plan = protocol_spec(protocol).plan(*args, catalog.trials_done, run.last_rows)
 
     def done() -> bool:
         return catalog.trials_done >= max_trials or (
@@ -305,7 +216,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         committing.set()  # a signal now only marks the run as interrupted
         try:
             writer.commit(catalog, _attrs(catalog, factor), run.wall_before + t - start_time,
-                          plan.chain_starts(catalog.trials_done))
+                          plan.commit_rows(catalog.trials_done))
         finally:
             committing.clear()
         commit_seconds += time.perf_counter() - t
@@ -381,123 +292,6 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         elapsed, catalog.trials_done - first_trial, merge_seconds, commit_seconds,
         len(catalog.disagreements), len(catalog.violations),
         tuple(catalog.sampled_only()) if any(catalog.explored) else ())
-
-
-class _BatchPlan:
-    """Deposition: independent batches of consecutive trials, at most 4 per worker in flight."""
-
-    def __init__(self, client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
-                 next_start):
-        self.client = client
-        self.task = (scene.to_dict(), protocol.to_dict(), seed)
-        self.mirror, self.batch_size, self.max_trials = mirror, batch_size, max_trials
-        self.max_in_flight = 4 * workers
-        self.next_start = next_start
-        self.pending: dict = {}
-        self.ready: dict = {}  # start trial -> BatchResult, waiting for the merge
-
-    def submit(self) -> list:
-        new = []
-        while len(self.pending) + len(self.ready) < self.max_in_flight \
-                and self.next_start < self.max_trials:
-            stop = min(self.next_start + self.batch_size, self.max_trials)
-            future = self.client.submit(run_batch, *self.task, self.next_start, stop, self.mirror,
-                                        pure=False)
-            self.pending[future.key] = future
-            new.append(future)
-            self.next_start = stop
-        return new
-
-    def receive(self, future):
-        batch = future.result()
-        self.pending.pop(future.key, None)
-        self.ready[batch.start] = batch
-
-    def merged(self, batch, count):
-        pass
-
-    def chain_starts(self, trials_done):
-        return None
-
-    def cancel(self):
-        for future in self.pending.values():
-            future.cancel()
-
-
-class _ChainPlan(_BatchPlan):
-    """Vibrated chains: a block of cycles is one task per group of chains, each task depending
-    on its group's task of the previous block; a block is merged once all its groups are in."""
-
-    def __init__(self, client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
-                 next_start, chain_starts):
-        super().__init__(client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
-                         next_start)
-        k = protocol.chains
-        self.k, self.n = k, scene.n
-        groups = min(k, workers)
-        bounds = [round(g * k / groups) for g in range(groups + 1)]
-        self.groups = [tuple(range(bounds[g], bounds[g + 1])) for g in range(groups)]
-        self.cycles = max(1, math.ceil(batch_size / max(len(g) for g in self.groups)))
-        self.first = next_start  # trials below it are merged already (a resume)
-        self.next_cycle = next_start // k
-        self.blocks: dict = {}  # first cycle -> {group: ChainPart}
-        self.group_of: dict = {}  # future key -> group
-        self.max_blocks = 4
-        self.outputs: dict = {}  # trial -> positions of merged trials of the last two cycles
-        if self.next_cycle == 0:
-            self.previous = [None] * groups
-        else:
-            starts = np.asarray(chain_starts, dtype=np.float64)
-            self.previous = [starts[list(g)] for g in self.groups]
-            for c in range(k):
-                self.outputs[(self.next_cycle - 1) * k + c] = starts[c]
-
-    def submit(self) -> list:
-        new = []
-        while len(self.blocks) < self.max_blocks and self.next_cycle * self.k < self.max_trials:
-            j0 = self.next_cycle
-            j1 = min(j0 + self.cycles, math.ceil(self.max_trials / self.k))
-            self.blocks[j0] = {}
-            for g, chains in enumerate(self.groups):
-                future = self.client.submit(run_chain_part, *self.task, chains, j0, j1,
-                                            self.previous[g], self.mirror, pure=False)
-                self.group_of[future.key] = g
-                self.pending[future.key] = future
-                self.previous[g] = future
-                new.append(future)
-            self.next_cycle = j1
-        return new
-
-    def receive(self, future):
-        part = future.result()
-        self.pending.pop(future.key, None)
-        parts = self.blocks[part.j0]
-        parts[self.group_of.pop(future.key)] = part
-        if len(parts) == len(self.groups):
-            del self.blocks[part.j0]
-            start = max(self.first, part.j0 * self.k)
-            self.ready[start] = join_parts(list(parts.values()), start)
-
-    def merged(self, batch, count):
-        for row in range(count):
-            self.outputs[batch.start + row] = batch.positions[row]
-        done = batch.start + count
-        low = (done // self.k - 1) * self.k
-        for t in [t for t in self.outputs if t < low]:
-            del self.outputs[t]
-
-    def chain_starts(self, trials_done):
-        """(K, n, 2): the packing each chain's cycle ``trials_done // K`` starts from (NaN at 0)."""
-        j = trials_done // self.k
-        out = np.full((self.k, self.n, 2), np.nan)
-        if j > 0:
-            for c in range(self.k):
-                out[c] = self.outputs[(j - 1) * self.k + c]
-        return out
-
-    def cancel(self):
-        super().cancel()
-        self.blocks.clear()
 
 
 def _snapshot(catalog, first_trial, start_time, wall_before) -> dict:

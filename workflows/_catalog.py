@@ -1,4 +1,12 @@
-"""The in-memory catalog of states: merges the spectral, network and distance views of identity."""
+"""The in-memory catalog: an order-free index of states and the strict-order trial log.
+
+:class:`StateIndex` holds the states (first packing, rattlers, spectrum, network key, where
+they came from, gamma*) and decides identity (spectrum; Delta R without the mirror when mirror
+images are kept apart; rattlers set aside in both): states may arrive in any order, from
+trials or from exploration. :class:`Catalog` joins it to the per-trial log that sampling
+needs (counts, spreads, first trials, the saturation rule), which is merged in strict trial
+order so that the catalog is the same for any worker count or batch size.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +16,7 @@ from mspackings.enumerate import Scene
 from mspackings.graphs import SAME_MICROSTATE, distance
 from mspackings.stability import SPECTRUM_TOLERANCE, SpectrumIndex
 
-__all__ = ["Catalog", "counts_and_spreads", "NOT_MS", "NOT_CONVERGED", "UNWRITTEN"]
+__all__ = ["Catalog", "StateIndex", "counts_and_spreads", "NOT_MS", "NOT_CONVERGED", "UNWRITTEN"]
 
 NOT_MS, NOT_CONVERGED, UNWRITTEN = -1, -2, -9
 
@@ -23,37 +31,118 @@ def counts_and_spreads(trial_state, trial_distance, n_states: int):
     return count, spread
 
 
-class Catalog:
-    """States found so far, their counts, and the per-trial log, merged in strict trial order.
+class StateIndex:
+    """Distinct states, order-free: each is its first packing and what identifies it.
 
-    The spectrum is the key: an MS trial joins the lowest-numbered state whose *first* packing
-    matches its spectrum, else it founds a new state. The spectrum cannot tell mirror images
-    apart, so with ``mirror=False`` a match must also lie within Delta R* of that first packing
-    without the mirror. The other views are checked, not used: a trial with another network key
-    than its state's first packing is an identity disagreement; one further than Delta R* from
-    it is a spread violation (with mirror images apart: a trial that founds a state although a
-    state of its spectrum exists that is not its mirror image).
+    The spectrum is the key: a packing matches the lowest-numbered state whose first packing
+    has its spectrum (within ``tolerance``). The spectrum cannot tell mirror images apart, so
+    with ``mirror=False`` a match must also lie within Delta R* of that first packing without
+    the mirror. Rattlers are left out of both views.
     """
 
     def __init__(self, scene: Scene, *, mirror: bool = True, tolerance: float = SPECTRUM_TOLERANCE):
         self.scene = scene
         self.mirror = mirror
-        self.index = SpectrumIndex(tolerance)
+        self.spectra = SpectrumIndex(tolerance)
         self.positions: list[np.ndarray] = []  # first packing of each state
         self.rattlers: list[np.ndarray] = []
         self.eigenvalues: list[np.ndarray] = []  # (2n,) NaN-padded
-        self.count: list[int] = []
-        self.first_trial: list[int] = []
         self.graph_key: list[str] = []
-        self.spread: list[float] = []
         self.explored: list[bool] = []  # found by exploration
         self.gamma_star: list[float] = []  # NaN until computed
+
+    def __len__(self) -> int:
+        return len(self.graph_key)
+
+    def distance(self, state, positions, rattlers, mirror=None) -> float:
+        """Delta R from a state's first packing (over the mirror image too, by the setting)."""
+        return distance(self.scene, self.positions[state], positions,
+                        rattlers_a=self.rattlers[state], rattlers_b=rattlers,
+                        mirror=self.mirror if mirror is None else mirror)
+
+    def match(self, positions, rattlers, eigenvalues) -> tuple[int, float, int]:
+        """(state, Delta R to its first packing, -1) of an MS packing; (-1, nan, twin) when it
+        is new, ``twin`` being the lowest spectrum match (-1 if none).
+
+        With mirror images identified the spectrum alone decides (it is blind to the mirror).
+        With them apart, a spectrum match is also required to lie within Delta R* of the state's
+        first packing without the mirror: of a mirror pair, only the right one does.
+        """
+        candidates = self.spectra.matches(eigenvalues)
+        if self.mirror:
+            if not candidates:
+                return -1, np.nan, -1
+            return candidates[0], self.distance(candidates[0], positions, rattlers), -1
+        for state in candidates:
+            d = self.distance(state, positions, rattlers)
+            if d < SAME_MICROSTATE:
+                return state, d, -1
+        return -1, np.nan, candidates[0] if candidates else -1
+
+    def add(self, positions, rattlers, eigenvalues, key, explored=False) -> int:
+        """A new state from its first packing; returns its number."""
+        self.spectra.add(eigenvalues)
+        self.positions.append(np.array(positions, dtype=np.float64))
+        self.rattlers.append(np.array(rattlers, dtype=bool))
+        self.eigenvalues.append(np.array(eigenvalues, dtype=np.float64))
+        self.graph_key.append(key)
+        self.explored.append(bool(explored))
+        self.gamma_star.append(np.nan)
+        return len(self) - 1
+
+    @classmethod
+    def from_arrays(cls, scene, positions, rattlers, eigenvalues, graph_key, *, explored=None,
+                    gamma_star=None, mirror=True, tolerance=SPECTRUM_TOLERANCE) -> "StateIndex":
+        """Rebuild an index from stored arrays (``explored`` False, ``gamma_star`` NaN by default)."""
+        index = cls(scene, mirror=mirror, tolerance=tolerance)
+        s = len(graph_key)
+        for lam in eigenvalues:
+            index.spectra.add(lam)
+        index.positions = list(np.array(positions, dtype=np.float64).reshape(s, scene.n, 2))
+        index.rattlers = list(np.array(rattlers, dtype=bool).reshape(s, scene.n))
+        index.eigenvalues = list(np.array(eigenvalues, dtype=np.float64).reshape(s, 2 * scene.n))
+        index.graph_key = [str(k) for k in graph_key]
+        index.explored = [False] * s if explored is None else np.asarray(explored, dtype=bool).tolist()
+        index.gamma_star = ([np.nan] * s if gamma_star is None else
+                            np.asarray(gamma_star, dtype=np.float64).tolist())
+        return index
+
+
+class Catalog:
+    """States (a :class:`StateIndex`) and the per-trial log, merged in strict trial order.
+
+    An MS trial joins the state :meth:`StateIndex.match` gives, else it founds a new state. The
+    other views are checked, not used: a trial with another network key than its state's first
+    packing is an identity disagreement; one further than Delta R* from it is a spread
+    violation (with mirror images apart: a trial that founds a state although a state of its
+    spectrum exists that is not its mirror image). Explored states join the index in any order
+    (:meth:`add_explored`); the trial log only ever grows at its end.
+    """
+
+    def __init__(self, scene: Scene, *, mirror: bool = True, tolerance: float = SPECTRUM_TOLERANCE,
+                 states: StateIndex | None = None):
+        self.scene = scene
+        self.mirror = mirror
+        self.states = states if states is not None else StateIndex(scene, mirror=mirror,
+                                                                   tolerance=tolerance)
+        s = len(self.states)
+        self.count: list[int] = [0] * s  # per state, from the trial log
+        self.first_trial: list[int] = [-1] * s
+        self.spread: list[float] = [0.0] * s
         self.explored_disagreements: list[int] = []  # explored states whose key differs
         self.trial_state: list[int] = []
         self.trial_distance: list[float] = []
         self.last_new_trial = -1
         self.disagreements: list[int] = []
         self.violations: list[int] = []
+
+    # --- the states' columns, as the store writes them --------------------------------------
+    positions = property(lambda self: self.states.positions)
+    rattlers = property(lambda self: self.states.rattlers)
+    eigenvalues = property(lambda self: self.states.eigenvalues)
+    graph_key = property(lambda self: self.states.graph_key)
+    explored = property(lambda self: self.states.explored)
+    gamma_star = property(lambda self: self.states.gamma_star)
 
     # --- sizes ---------------------------------------------------------------------------
     @property
@@ -62,7 +151,7 @@ class Catalog:
 
     @property
     def n_states(self) -> int:
-        return len(self.count)
+        return len(self.states)
 
     @property
     def ms_trials(self) -> int:
@@ -79,44 +168,14 @@ class Catalog:
         return self.last_new_trial >= 0 and self.trials_done >= factor * (self.last_new_trial + 1)
 
     # --- merging -------------------------------------------------------------------------
-    def _distance(self, state, positions, rattlers, mirror=None) -> float:
-        return distance(self.scene, self.positions[state], positions,
-                        rattlers_a=self.rattlers[state], rattlers_b=rattlers,
-                        mirror=self.mirror if mirror is None else mirror)
-
-    def _match(self, positions, rattlers, eigenvalues) -> tuple[int, float, int]:
-        """(state, Delta R to its first packing, -1) of an MS packing; (-1, nan, twin) when it
-        founds a new state, ``twin`` being the lowest spectrum match (-1 if none).
-
-        With mirror images identified the spectrum alone decides (it is blind to the mirror).
-        With them apart, a spectrum match is also required to lie within Delta R* of the state's
-        first packing without the mirror: of a mirror pair, only the right one does.
-        """
-        candidates = self.index.matches(eigenvalues)
-        if self.mirror:
-            if not candidates:
-                return -1, np.nan, -1
-            return candidates[0], self._distance(candidates[0], positions, rattlers), -1
-        for state in candidates:
-            d = self._distance(state, positions, rattlers)
-            if d < SAME_MICROSTATE:
-                return state, d, -1
-        return -1, np.nan, candidates[0] if candidates else -1
-
     def _add_state(self, trial, positions, rattlers, eigenvalues, key, explored=False):
-        self.index.add(eigenvalues)
-        self.positions.append(np.array(positions, dtype=np.float64))
-        self.rattlers.append(np.array(rattlers, dtype=bool))
-        self.eigenvalues.append(np.array(eigenvalues, dtype=np.float64))
+        state = self.states.add(positions, rattlers, eigenvalues, key, explored)
         self.count.append(0 if explored else 1)
         self.first_trial.append(trial)
-        self.graph_key.append(key)
         self.spread.append(0.0)
-        self.explored.append(bool(explored))
-        self.gamma_star.append(np.nan)
         if not explored:
             self.last_new_trial = trial
-        return self.n_states - 1
+        return state
 
     def add_explored(self, positions, rattlers, eigenvalues, key) -> tuple[int, bool]:
         """Add an MS packing found by exploration: (its state, whether the state is new).
@@ -125,7 +184,7 @@ class Catalog:
         or founds one with no first trial and a count of 0. A key other than the joined state's
         is recorded in ``explored_disagreements``.
         """
-        state, _, _ = self._match(positions, rattlers, eigenvalues)
+        state, _, _ = self.states.match(positions, rattlers, eigenvalues)
         if state >= 0:
             if key != self.graph_key[state]:
                 self.explored_disagreements.append(state)
@@ -149,9 +208,9 @@ class Catalog:
             self.trial_state.append(NOT_MS)
             self.trial_distance.append(np.nan)
             return
-        state, d, twin = self._match(positions, rattlers, eigenvalues)
+        state, d, twin = self.states.match(positions, rattlers, eigenvalues)
         if state < 0:
-            if twin >= 0 and self._distance(twin, positions, rattlers, mirror=True) >= SAME_MICROSTATE:
+            if twin >= 0 and self.states.distance(twin, positions, rattlers, mirror=True) >= SAME_MICROSTATE:
                 # its spectrum's state is neither it nor its mirror image: what the spread
                 # check would have flagged had the spectrum decided alone
                 self.violations.append(trial)
@@ -200,26 +259,33 @@ class Catalog:
 
         ``explored`` and ``gamma_star`` default to False and NaN (stores made before exploration).
         """
-        cat = cls(scene, mirror=mirror, tolerance=tolerance)
-        s = len(first_trial)
-        for lam in eigenvalues:
-            cat.index.add(lam)
-        cat.positions = list(np.array(positions, dtype=np.float64).reshape(s, scene.n, 2))
-        cat.rattlers = list(np.array(rattlers, dtype=bool).reshape(s, scene.n))
-        cat.eigenvalues = list(np.array(eigenvalues, dtype=np.float64).reshape(s, 2 * scene.n))
+        states = StateIndex.from_arrays(scene, positions, rattlers, eigenvalues, graph_key,
+                                        explored=explored, gamma_star=gamma_star, mirror=mirror,
+                                        tolerance=tolerance)
+        cat = cls(scene, mirror=mirror, tolerance=tolerance, states=states)
+        s = len(states)
         cat.first_trial = [int(t) for t in first_trial]
-        cat.graph_key = [str(k) for k in graph_key]
         count, spread = counts_and_spreads(trial_state, trial_distance, s)
         cat.count = count.tolist()
         cat.spread = spread.tolist()
         cat.trial_state = np.asarray(trial_state, dtype=np.int64).tolist()
         cat.trial_distance = np.asarray(trial_distance, dtype=np.float64).tolist()
-        cat.explored = ([False] * s if explored is None else
-                        np.asarray(explored, dtype=bool).tolist())
-        cat.gamma_star = ([np.nan] * s if gamma_star is None else
-                          np.asarray(gamma_star, dtype=np.float64).tolist())
         cat.explored_disagreements = [int(k) for k in explored_disagreements]
         cat.last_new_trial = max(cat.first_trial) if s else -1
         cat.disagreements = [int(t) for t in disagreements]
         cat.violations = [int(t) for t in violations]
         return cat
+
+    @classmethod
+    def from_stored(cls, scene, stored, mirror: bool) -> "Catalog":
+        """The catalog of a :class:`StoredCatalog` (what a resume continues from)."""
+        st, attrs = stored.states, stored.attrs
+        return cls.from_arrays(
+            scene, positions=st["positions"], rattlers=st["rattlers"],
+            eigenvalues=st["eigenvalues"], first_trial=st["first_trial"],
+            graph_key=st["graph_key"], trial_state=stored.trials["state"],
+            trial_distance=stored.trials["distance"],
+            disagreements=attrs["identity_disagreements"]["trials"],
+            violations=attrs["spread_violations"]["trials"], mirror=mirror,
+            explored=st.get("explored"), gamma_star=st.get("gamma_star"),
+            explored_disagreements=attrs.get("explore", {}).get("disagreements", []))

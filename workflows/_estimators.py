@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import stats
 
 __all__ = ["wilson_interval", "good_turing_unseen", "coverage", "chao1", "states_curve",
            "frequency_counts", "fit_exponential"]
@@ -15,19 +16,46 @@ Z95 = 1.959963984540054
 def wilson_interval(count, total, z: float = Z95):
     """Wilson score interval of a binomial proportion, elementwise.
 
+    Each pair is handed to ``scipy.stats.binomtest(k, n).proportion_ci(method="wilson")``
+    (about 35 us a pair). ``z`` is turned into the confidence level ``erf(z / sqrt(2))``
+    (0.95 for the default, which is the exact normal quantile, not the rounded 1.96), and scipy
+    takes the quantile back; the bounds match the closed form to ~1e-16, except that scipy
+    returns exactly 0 at ``k = 0`` and exactly 1 at ``k = n``.
+
+    Parameters
+    ----------
+    count, total : array_like of int
+        Successes k and trials n, broadcast against each other; integer-valued floats are
+        accepted. A pair with ``n = 0`` gives NaN bounds.
+    z : float
+        Two-sided normal quantile of the interval.
+
+    Returns
+    -------
+    low, high : numpy.ndarray or numpy.float64
+        Bounds with the broadcast shape (scalars for scalar input).
+
     Examples
     --------
     >>> lo, hi = wilson_interval(5, 10)
     >>> round(float(lo), 4), round(float(hi), 4)
     (0.2366, 0.7634)
+    >>> wilson_interval([0, 10], 10)[1].round(4)
+    array([0.2775, 1.    ])
     """
-    k = np.asarray(count, dtype=float)
-    n = np.asarray(total, dtype=float)
-    p = k / n
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return centre - half, centre + half
+    k, n = np.broadcast_arrays(np.asarray(count), np.asarray(total))
+    if not (np.array_equal(k, np.round(k)) and np.array_equal(n, np.round(n))):
+        raise ValueError("wilson_interval needs whole counts and totals")
+    # z (1.959963984540054 by default, the exact quantile) -> level 0.95; scipy recomputes z
+    level = math.erf(z / math.sqrt(2))
+    low = np.full(k.shape, math.nan)
+    high = np.full(k.shape, math.nan)
+    for i in np.ndindex(k.shape):
+        if n[i] > 0:
+            ci = stats.binomtest(int(k[i]), int(n[i])).proportion_ci(confidence_level=level,
+                                                                     method="wilson")
+            low[i], high[i] = ci.low, ci.high
+    return low[()], high[()]
 
 
 def frequency_counts(counts) -> tuple[int, int]:
@@ -94,15 +122,32 @@ def states_curve(first_trials, trials_done: int) -> tuple[np.ndarray, np.ndarray
 
 
 def fit_exponential(n, ns) -> tuple[float, float, float]:
-    """Least-squares fit ln N_s = a N + b; returns (a, standard error of a, b)."""
+    """Least-squares fit ln N_s = a N + b with ``scipy.stats.linregress``.
+
+    Parameters
+    ----------
+    n, ns : array_like
+        System sizes N and state counts N_s > 0.
+
+    Returns
+    -------
+    a, a_stderr, b : float
+        Slope, its standard error (``linregress(...).stderr``) and intercept. All NaN with
+        fewer than two distinct N; the standard error is NaN with only two points (no residual
+        degree of freedom, where linregress would report 0).
+
+    Examples
+    --------
+    >>> a, se, b = fit_exponential([3, 4, 5, 6], [10, 30, 85, 260])
+    >>> round(a, 3), round(se, 3), round(b, 3)
+    (1.082, 0.01, -0.94)
+    >>> fit_exponential([3, 4], [10, 30])[1]
+    nan
+    """
     x = np.asarray(n, dtype=float)
     y = np.log(np.asarray(ns, dtype=float))
     if x.size < 2 or np.ptp(x) == 0:
         return math.nan, math.nan, math.nan
-    a, b = np.polyfit(x, y, 1)
-    if x.size > 2:
-        resid = y - (a * x + b)
-        se = math.sqrt(resid @ resid / (x.size - 2) / ((x - x.mean()) @ (x - x.mean())))
-    else:
-        se = math.nan
-    return float(a), float(se), float(b)
+    fit = stats.linregress(x, y)
+    se = float(fit.stderr) if x.size > 2 else math.nan
+    return float(fit.slope), se, float(fit.intercept)

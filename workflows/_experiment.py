@@ -21,12 +21,27 @@ from mspackings.enumerate import Scene, relax
 from mspackings.graphs import SAME_MICROSTATE, contacts_key, distance
 from mspackings.stability import analyze
 
-from ._campaign import identity_settings, versions
+from ._provenance import identity_settings, versions
 from ._catalog import counts_and_spreads
-from ._store import STATE_CHUNK, TRIAL_CHUNK, CatalogStore, StoreError, _check_path, open_catalog
+from ._protocols import ProtocolSpec, register
+from ._store import CatalogStore, StoreError, check_store_path, open_catalog
 
 __all__ = ["import_measured", "export_packings", "read_packings", "ImportResult", "UNUSABLE",
            "COLUMNS", "OVERLAP_TOLERANCE", "DIAMETER_TOLERANCE", "REASONS"]
+
+
+def _measured_arrays(n: int, settings) -> dict:
+    """What an imported catalog stores beside the common arrays: each trial's label in the
+    file, and each microstate relaxed in the model (stable, positions, spectrum)."""
+    nan = float("nan")
+    return {"trials/label": ((), "int64", -1, None),
+            "states/model_stable": ((), "bool", False, None),
+            "states/model_positions": ((n, 2), "float64", nan, None),
+            "states/model_eigenvalues": ((2 * n,), "float64", nan, None)}
+
+
+#: Measured catalogs are imported, not sampled: no settings object and no plan.
+MEASURED = register(ProtocolSpec("measured", None, None, _measured_arrays))
 
 COLUMNS = ("trial", "x", "y", "diameter")
 #: ``trials/state`` of a trial whose rows could not be used.
@@ -187,7 +202,7 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
                               ("diameter_tolerance", diameter_tolerance, 0.5)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < high:
             raise ValueError(f"{name} must be a number in (0, {high:g}), got {value!r}")
-    path = _check_path(store)
+    path = check_store_path(store)
     if path.exists() and any(path.iterdir()):
         raise StoreError(f"store {str(path)!r} exists; import builds a new store")
     cols = file if isinstance(file, dict) else read_packings(file)
@@ -256,21 +271,12 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
     building = path.parent / f".{path.name}.creating-{os.getpid()}"
     shutil.rmtree(building, ignore_errors=True)
     building.parent.mkdir(parents=True, exist_ok=True)
-    writer = CatalogStore.create(building, scene.n, attrs)
-    group = writer.group
-    group["trials"].create_array("label", shape=(labels.size,), chunks=(TRIAL_CHUNK,),
-                                 dtype="int64", fill_value=-1)[:] = labels
-    chunk = (STATE_CHUNK,)
-    group["states"].create_array("model_stable", shape=(n_states,), chunks=chunk, dtype="bool",
-                                 fill_value=False)[:] = np.array([m[0] for m in model], dtype=bool)
-    group["states"].create_array(
-        "model_positions", shape=(n_states, scene.n, 2), chunks=chunk + (scene.n, 2),
-        dtype="float64", fill_value=np.nan)[:] = np.array(
-            [m[1] for m in model]).reshape(n_states, scene.n, 2)
-    group["states"].create_array(
-        "model_eigenvalues", shape=(n_states, 2 * scene.n), chunks=chunk + (2 * scene.n,),
-        dtype="float64", fill_value=np.nan)[:] = np.array(
-            [m[2] for m in model]).reshape(n_states, 2 * scene.n)
+    writer = CatalogStore.create(building, scene.n, attrs, MEASURED.arrays(scene.n, None))
+    writer.write_columns({
+        "trials/label": labels,
+        "states/model_stable": np.array([m[0] for m in model], dtype=bool),
+        "states/model_positions": np.array([m[1] for m in model]).reshape(n_states, scene.n, 2),
+        "states/model_eigenvalues": np.array([m[2] for m in model]).reshape(n_states, 2 * scene.n)})
     last_new = int(first_trial[-1]) if first_trial else -1
     writer.commit(catalog, {"last_new_trial": last_new}, time.perf_counter() - t_start)
     if path.is_dir():

@@ -23,8 +23,6 @@ continues the walk from them.
 from __future__ import annotations
 
 import math
-import os
-import shutil
 import signal
 import threading
 import time
@@ -33,18 +31,19 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from mspackings.enumerate import (Deposition, Scene, Vertex, Walker, default_ceiling,
-                                  deposit_hard, seed_from_packing, trace_edge_compiled,
-                                  vertex_from_positions)
-from mspackings.enumerate._vertices import DeadEnd, Edge, Trace
+from mspackings.enumerate import (DeadEnd, Deposition, Edge, Scene, Trace, Vertex, Walker,
+                                  default_ceiling, deposit_hard, seed_from_packing,
+                                  trace_edge_compiled, vertex_from_positions)
 from mspackings.stability import escape_moves, soften, stiffness_threshold
 
 from ._batch import classify_packing
-from ._campaign import _LocalClient, _prepare, identity_settings, versions
+from ._campaign import (DEFAULT_COMMIT_INTERVAL, DEFAULT_SATURATION_FACTOR, DEFAULT_WORKERS,
+                        create_store)
+from ._cluster import LocalClient
 from ._catalog import Catalog
 from ._store import (CARRIED_NOT_MS, DEAD_END_STATUS, EMPTY_EXPLORATION, FORMAT, NOT_CARRIED,
-                     VERTEX_KINDS, CatalogStore, StoreError, _check_path, _read_attrs,
-                     store_lock)
+                     VERTEX_KINDS, CatalogStore, StoreError, check_store_path, store_lock)
+from ._validate import check_int, check_number, prepare
 
 __all__ = ["ExploreResult", "run_exploration", "default_seeds", "DEFAULT_SEEDS", "TRACE_CHUNK"]
 
@@ -52,6 +51,8 @@ __all__ = ["ExploreResult", "run_exploration", "default_seeds", "DEFAULT_SEEDS",
 DEFAULT_SEEDS = 4
 #: Edge traces per Dask task of the walk; packings per task of the other stages.
 TRACE_CHUNK = 512
+#: The walk stops, not closed, beyond this many vertices.
+DEFAULT_MAX_VERTICES = 10_000_000
 PACKING_CHUNK = 16
 
 
@@ -187,24 +188,21 @@ class _Interrupt:
             signal.signal(sig, handler)
 
 
-def _check_int(name, value, low):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
-def run_exploration(scene: Scene | None, store, *, client=None, workers: int = 2,
+def run_exploration(scene: Scene | dict | None, store, *, client=None,
+                    workers: int = DEFAULT_WORKERS,
                     mirror: bool | None = None, seed: int | None = None,
                     ceiling: float | None = None, seeds: int = DEFAULT_SEEDS,
-                    max_vertices: int = 10_000_000, escape: bool = True, gamma_star: bool = True,
-                    chunk: int = TRACE_CHUNK, commit_interval: float = 5.0, progress=None,
+                    max_vertices: int = DEFAULT_MAX_VERTICES, escape: bool = True,
+                    gamma_star: bool = True, chunk: int = TRACE_CHUNK,
+                    commit_interval: float = DEFAULT_COMMIT_INTERVAL, progress=None,
                     handle_signals: bool = True) -> ExploreResult:
     """Enumerate a scene's MS states into a catalog store (format /3), or resume that.
 
     Parameters
     ----------
-    scene : Scene or None
-        The system; ``None`` resumes an existing store with its own scene.
+    scene : Scene, dict or None
+        The system, as for :func:`run_campaign` (a dict of Scene options completes the
+        default scene for a new store; on a resume anything given must match the store's).
     store : str or path-like
         Store directory: created if missing; an existing store of this format is resumed (its
         walk continued, from its sampled-only states too).
@@ -238,27 +236,27 @@ def run_exploration(scene: Scene | None, store, *, client=None, workers: int = 2
     -------
     ExploreResult
     """
-    seeds = _check_int("seeds", seeds, 1)
-    max_vertices = _check_int("max_vertices", max_vertices, 1)
-    chunk = _check_int("chunk", chunk, 1)
-    workers = _check_int("workers", workers, 1)
-    if not (isinstance(commit_interval, (int, float)) and commit_interval >= 0):
-        raise ValueError(f"commit_interval must be a number >= 0, got {commit_interval!r}")
-    if ceiling is not None and not (isinstance(ceiling, (int, float)) and math.isfinite(ceiling)):
-        raise ValueError(f"ceiling must be a finite number, got {ceiling!r}")
-    path = _check_path(store)
-    scene, seed, protocol, mirror, exists = _prepare(path, scene, seed, None, mirror)
+    seeds = check_int("seeds", seeds, 1)
+    max_vertices = check_int("max_vertices", max_vertices, 1)
+    chunk = check_int("chunk", chunk, 1)
+    workers = check_int("workers", workers, 1)
+    check_number("commit_interval", commit_interval, 0.0)
+    if ceiling is not None:
+        check_number("ceiling", ceiling, 0.0, low_open=True)
+    path = check_store_path(store)
+    scene, seed, protocol, mirror, attrs = prepare(path, scene, seed, None, mirror,
+                                                   command="exploration")
+    exists = attrs is not None
     with ExitStack() as stack:
         if exists:
             stack.enter_context(store_lock(path))
-            attrs = _read_attrs(path)
             if attrs["format"] != FORMAT:
                 raise StoreError(f"store {str(path)!r} has format {attrs['format']!r}; "
                                  f"exploration needs {FORMAT!r}: start a new store")
             if attrs["protocol"].get("name") != Deposition.name:
                 raise StoreError(f"store {str(path)!r} holds a {attrs['protocol'].get('name')!r} "
                                  f"catalog; exploration adds to deposition stores only")
-            writer = CatalogStore.open_for_resume(path)
+            writer = CatalogStore.open_for_resume(path, attrs)
             stored = writer.read()
             settings = stored.attrs.get("explore_settings") or {}
             if settings and ceiling is not None and float(ceiling) != settings["ceiling"]:
@@ -272,34 +270,18 @@ def run_exploration(scene: Scene | None, store, *, client=None, workers: int = 2
             raise ValueError(f"ceiling must exceed the largest diameter "
                              f"({float(np.max(scene.diameters)):g}), got {walk_ceiling:g}")
         if client is None:
-            client = stack.enter_context(_LocalClient(workers))
+            client = stack.enter_context(LocalClient(workers))
         if not exists:
-            writer = _create(path, scene, seed, protocol or Deposition(), mirror, stack)
+            writer = create_store(path, scene, seed, protocol, mirror, stack, {
+                "saturation_factor": DEFAULT_SATURATION_FACTOR, "explore_settings": {},
+                "identity_disagreements": {"count": 0, "trials": []},
+                "spread_violations": {"count": 0, "trials": []}})
         run = _Exploration(scene, writer, stored, mirror, walk_ceiling, client, chunk,
                            commit_interval, progress, _Interrupt(handle_signals))
         try:
             return run.run(seeds, max_vertices, escape, gamma_star)
         finally:
             run.interrupt.restore()
-
-
-def _create(path, scene, seed, protocol, mirror, stack) -> CatalogStore:
-    """A new store, built beside its place and renamed in (a kill leaves no half-made store)."""
-    building = path.parent / f".{path.name}.creating-{os.getpid()}"
-    shutil.rmtree(building, ignore_errors=True)
-    building.mkdir(parents=True)
-    with store_lock(building):
-        CatalogStore.create(building, scene.n, {
-            "scene": scene.to_dict(), "protocol": protocol.to_dict(), "seed": seed,
-            "identity": identity_settings(mirror), "versions": versions(),
-            "saturation_factor": 10.0, "explore_settings": {},
-            "identity_disagreements": {"count": 0, "trials": []},
-            "spread_violations": {"count": 0, "trials": []}})
-    if path.is_dir():
-        path.rmdir()
-    os.rename(building, path)
-    stack.enter_context(store_lock(path))
-    return CatalogStore.reopen(path)
 
 
 class _Exploration:
@@ -328,16 +310,7 @@ class _Exploration:
             self.seeded = []
         else:
             a = stored.attrs
-            s = stored.states
-            self.catalog = Catalog.from_arrays(
-                scene, positions=s["positions"], rattlers=s["rattlers"],
-                eigenvalues=s["eigenvalues"], first_trial=s["first_trial"],
-                graph_key=s["graph_key"], trial_state=stored.trials["state"],
-                trial_distance=stored.trials["distance"],
-                disagreements=a["identity_disagreements"]["trials"],
-                violations=a["spread_violations"]["trials"], mirror=mirror,
-                explored=s["explored"], gamma_star=s["gamma_star"],
-                explored_disagreements=a.get("explore", {}).get("disagreements", []))
+            self.catalog = Catalog.from_stored(scene, stored, mirror)
             self.info = {**EMPTY_EXPLORATION, **a.get("explore", {})}
             self.attrs = {k: a[k] for k in ("identity_disagreements", "spread_violations",
                                             "last_new_trial", "saturated")}

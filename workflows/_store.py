@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
-import asyncio
 import fcntl
 import os
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import zarr
-from zarr.core.sync import sync
 
 from ._catalog import UNWRITTEN, counts_and_spreads
 
-__all__ = ["FORMAT", "RULES_REVISION", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore"]
+__all__ = ["FORMAT", "RULES_REVISION", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore",
+           "check_store_path", "read_attributes"]
 
 FORMAT = "mspackings-catalog/3"
 #: Formats this version reads: /1 is /2 without the protocol-specific arrays, /2 is /3 without
@@ -51,14 +51,17 @@ class StoredCatalog:
     explore: dict = None  # format /3: the walk's vertices, edges and dead ends; else empty
 
 
-def _check_path(path) -> Path:
+def check_store_path(path) -> Path:
+    """``path`` as a Path; a StoreError if it is a file (a store is a directory)."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise StoreError(f"store {str(p)!r} is a file, not a store directory")
     return p
 
 
-def _read_attrs(p: Path) -> dict:
+def read_attributes(p: Path) -> dict:
+    """The root attributes of the catalog at ``p``, its format and schema checked (StoreError)."""
+    p = Path(p)
     if not (p / "zarr.json").exists():
         raise StoreError(f"{str(p)!r} is not an mspackings catalog (no zarr.json)")
     try:
@@ -129,13 +132,15 @@ def _check_schema(p: Path, group, fmt: str = FORMAT):
                              f"{', '.join(missing)}")
 
 
-def open_catalog(path) -> StoredCatalog:
+def open_catalog(path, attrs: dict | None = None) -> StoredCatalog:
     """Open a catalog store read-only.
 
     Parameters
     ----------
     path : str or path-like
         The store directory.
+    attrs : dict, optional
+        Its attributes when the caller has just read them (:func:`read_attributes`).
 
     Returns
     -------
@@ -148,8 +153,8 @@ def open_catalog(path) -> StoredCatalog:
     StoreError
         If the path is not a catalog of a format this version reads (``READABLE_FORMATS``).
     """
-    p = _check_path(path)
-    attrs = _read_attrs(p)
+    p = check_store_path(path)
+    attrs = read_attributes(p) if attrs is None else attrs
     group = zarr.open_group(str(p), mode="r", use_consolidated=False)
     s, t, c = attrs["n_states"], attrs["trials_done"], attrs["n_commits"]
 
@@ -240,11 +245,16 @@ class CatalogStore:
         self.group = group
         self.commits = int(group.attrs.get("n_commits", 0))
         self._arrays = None
+        self.attrs = None  # the attributes read at opening, until the next commit
 
     # --- creation and opening ------------------------------------------------------------
     @classmethod
-    def create(cls, path, n: int, attrs: dict, chains: int = 0) -> "CatalogStore":
-        """A new, empty store; ``chains`` > 0 adds ``commits/chain_positions`` (vibrated)."""
+    def create(cls, path, n: int, attrs: dict, arrays: dict | None = None) -> "CatalogStore":
+        """A new, empty store with the common arrays and a protocol's ``arrays``.
+
+        ``arrays`` maps a path (``"commits/chain_positions"``) to (row shape, dtype, fill, rows
+        per chunk or None), as a protocol's registry entry gives them (``_protocols``).
+        """
         p = Path(path)
         group = zarr.open_group(str(p), mode="w-", zarr_format=3)
         states = group.create_group("states")
@@ -278,9 +288,12 @@ class CatalogStore:
         for name, dtype in (("trials_done", "int64"), ("n_states", "int64"), ("wall_seconds", "float64")):
             commits.create_array(name, shape=(0,), chunks=(COMMIT_CHUNK,), dtype=dtype,
                                  fill_value=np.nan if dtype == "float64" else -1)
-        if chains:
-            commits.create_array("chain_positions", shape=(0, chains, n, 2),
-                                 chunks=(1, chains, n, 2), dtype="float64", fill_value=np.nan)
+        default_rows = {"states": STATE_CHUNK, "trials": TRIAL_CHUNK, "commits": COMMIT_CHUNK}
+        for where, (row, dtype, fill, rows) in (arrays or {}).items():
+            sub, name = where.split("/")
+            group[sub].create_array(name, shape=(0,) + tuple(row),
+                                    chunks=(rows or default_rows[sub],) + tuple(row),
+                                    dtype=dtype, fill_value=fill)
         group.update_attributes({"saturated": False, **attrs, "format": FORMAT,
                                  "rules_revision": RULES_REVISION, "trials_done": 0,
                                  "n_states": 0, "n_commits": 0, "last_new_trial": -1,
@@ -288,14 +301,18 @@ class CatalogStore:
         return cls(p, group)
 
     @classmethod
-    def open_for_resume(cls, path) -> "CatalogStore":
-        """Open an existing store, remove partial files a kill left, cut arrays to the commit."""
-        p = _check_path(path)
-        attrs = _read_attrs(p)
+    def open_for_resume(cls, path, attrs: dict | None = None) -> "CatalogStore":
+        """Open an existing store, remove partial files a kill left, cut arrays to the commit.
+
+        ``attrs``: the store's attributes when the caller has just read them.
+        """
+        p = check_store_path(path)
+        attrs = read_attributes(p) if attrs is None else attrs
         for partial in p.rglob("*.partial"):
             partial.unlink(missing_ok=True)
         group = zarr.open_group(str(p), mode="r+", use_consolidated=False)
         store = cls(p, group)
+        store.attrs = attrs
         store._cut(attrs["trials_done"], attrs["n_states"], attrs["n_commits"],
                    attrs.get("explore"))
         return store
@@ -323,7 +340,19 @@ class CatalogStore:
                 arr.resize((c,) + arr.shape[1:])
 
     def read(self) -> StoredCatalog:
-        return open_catalog(self.path)
+        """The committed catalog (with the attributes read at opening, when opened to resume)."""
+        return open_catalog(self.path, self.attrs)
+
+    def write_columns(self, columns: dict):
+        """Write whole columns of a protocol's arrays (``{"states/model_stable": values}``),
+        each grown to its length; the commit that follows makes them part of the store."""
+        for where, values in columns.items():
+            arr = self.group[where]
+            values = np.asarray(values)
+            if arr.shape[0] != len(values):
+                arr.resize((len(values),) + arr.shape[1:])
+            arr[:] = values
+        self._arrays = None
 
     # --- commits -------------------------------------------------------------------------
     def _handles(self) -> dict:
@@ -334,16 +363,16 @@ class CatalogStore:
                             for name, arr in self.group[sub].arrays()}
         return self._arrays
 
-    def commit(self, catalog, attrs: dict, wall_seconds: float, chain_positions=None,
+    def commit(self, catalog, attrs: dict, wall_seconds: float, commit_rows=None,
                walk=None):
         """Append new rows, update counts and spreads, log the commit, then write the attributes.
 
         The array writes run concurrently (each grows its array and writes all its new rows);
         only when all are done are the attributes written, in one write of the root zarr.json:
         that is the commit point. Readers and resumes use rows below ``trials_done`` and
-        ``n_states`` only. ``chain_positions`` (K, n, 2), for the vibrated protocol, is where each
-        chain's cycle ``trials_done // K`` starts: one row per commit, so a resume reads the row
-        of its own commit. ``walk`` (an exploration, format /3) is a dict of the ``explore/``
+        ``n_states`` only. ``commit_rows`` (a dict name -> row) appends one row to each of the
+        protocol's ``commits/<name>`` arrays (the vibrated protocol: where each chain's cycle
+        ``trials_done // K`` starts), so a resume reads the row of its own commit. ``walk`` (an exploration, format /3) is a dict of the ``explore/``
         arrays' rows from row 0, each array grown and written from its stored length, and
         ``attrs["explore"]`` must hold their counts. Per-state columns that change after a
         state is founded (count, spread, first trial, explored, gamma*) are rewritten whole.
@@ -385,23 +414,88 @@ class CatalogStore:
                                np.asarray(values[start:])))
         for name, value in (("trials_done", t1), ("n_states", s1), ("wall_seconds", wall_seconds)):
             writes.append((f"commits/{name}", number, slice(number - 1, number), np.asarray([value])))
-        if chain_positions is not None:
-            writes.append(("commits/chain_positions", number, slice(number - 1, number),
-                           np.asarray(chain_positions, dtype=np.float64)[None]))
+        for name, row in (commit_rows or {}).items():
+            writes.append((f"commits/{name}", number, slice(number - 1, number),
+                           np.asarray(row)[None]))
 
-        async def grow_and_write(arr, length, where, values):
+        def grow_and_write(write):
+            key, length, where, values = write
+            arr = h[key]
             if arr.shape[0] != length:
-                await arr.resize((length,) + arr.shape[1:])
-            await arr.setitem(where, values)
+                arr.resize((length,) + arr.shape[1:])
+            arr[where] = values
 
-        async def all_writes():
-            await asyncio.gather(*(grow_and_write(h[key].async_array, length, where, values)
-                                   for key, length, where, values in writes))
-
-        sync(all_writes())
+        # each write is one array's own chunks: they run side by side (zarr releases the GIL
+        # in its I/O), and ``list`` re-raises the first failure before the attributes move
+        with ThreadPoolExecutor(max_workers=min(8, len(writes))) as pool:
+            list(pool.map(grow_and_write, writes))
         _maybe_kill("after-arrays", number)
         # one write of zarr.json: ``attrs.update`` would write it once per key
         self.group.update_attributes({**attrs, "trials_done": t1, "n_states": s1,
                                       "n_commits": number, "wall_seconds": wall_seconds})
         self.commits = number
+        self.attrs = None
         _maybe_kill("after-attrs", number)
+
+
+# --- the stiffness/ group (report --stiffness) -----------------------------------------------
+# Appended for the report split: the gamma* sweeps the report follows, read and written here so
+# that this module owns every write to a store.
+__all__ += ["read_stiffness", "write_stiffness"]
+
+
+def read_stiffness(path, n_states: int):
+    """The stored gamma* sweeps of a store's states (``stiffness/``), or empty ones.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The store directory.
+    n_states : int
+        The states the sweeps are for; a ``stiffness/`` group of another length, or none,
+        reads as empty.
+
+    Returns
+    -------
+    gamma_star : ndarray
+        (n_states,) gamma* of each state, NaN where not computed or not found.
+    gammas : ndarray
+        (n_states, W) the gammas of each state's sweep, NaN past its end.
+    centroids : ndarray
+        (n_states, W, 2) the centroid of the non-rattlers at each of those gammas.
+    computed : ndarray
+        (n_states,) bool, the states whose sweep is done (a finite gamma* or the stored mark).
+
+    Raises
+    ------
+    StoreError
+        If a campaign holds the store.
+    """
+    with store_lock(path):
+        group = zarr.open_group(str(path), mode="r", use_consolidated=False)
+        if "stiffness" in group and group["stiffness/gamma_star"].shape[0] == n_states:
+            g = group["stiffness"]
+            gamma_star, gammas, centroids = g["gamma_star"][:], g["gammas"][:], g["centroids"][:]
+            computed = ~np.isnan(gamma_star) | np.asarray(g["computed"][:], dtype=bool)
+            return gamma_star, gammas, centroids, computed
+    return (np.full(n_states, np.nan), np.full((n_states, 1), np.nan),
+            np.full((n_states, 1, 2), np.nan), np.zeros(n_states, dtype=bool))
+
+
+def write_stiffness(path, gamma_star, gammas, centroids, computed):
+    """Replace the ``stiffness/`` group's arrays by these (shapes as :func:`read_stiffness`).
+
+    Raises
+    ------
+    StoreError
+        If a campaign holds the store.
+    """
+    with store_lock(path):
+        group = zarr.open_group(str(path), mode="r+", use_consolidated=False)
+        sub = group.require_group("stiffness")
+        for name, value in (("gamma_star", gamma_star), ("gammas", gammas),
+                            ("centroids", centroids), ("computed", computed)):
+            if name in sub:
+                del sub[name]
+            sub.create_array(name, shape=value.shape, dtype=value.dtype,
+                             fill_value=False if value.dtype == bool else np.nan)[...] = value

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import os
 import platform
 import statistics
@@ -30,9 +29,8 @@ import time
 
 import numpy as np
 
-from mspackings.enumerate import (Deposition, Scene, Vibrated, random_start, run_trials,
+from mspackings.enumerate import (Deposition, Scene, Vibrated, random_start, relax, run_trials,
                                   run_vibrated, time_step, trial_rng)
-from mspackings.enumerate._relax import _integrate
 from mspackings.graphs import contacts_key
 from mspackings.stability import SpectrumIndex, analyze
 
@@ -65,8 +63,8 @@ def deposit(trials: int = 1000, out=sys.stdout):
         f"engine dt={time_step(scene):.4f} (1/20 of the wall-contact period), baseline dt={BASELINE_DT}")
     starts = [random_start(scene, trial_rng(2009, k)) for k in range(trials)]
     engine, plain = Deposition(), Deposition(newton=False)
-    _integrate(scene, starts[0].copy(), engine)
-    _integrate(scene, starts[0].copy(), plain)
+    relax(scene, starts[0], engine)
+    relax(scene, starts[0], plain)
     _baseline_trial(scene, starts[0])
 
     # 1. speed, interleaved in chunks: engine and baseline on the same starts
@@ -75,7 +73,7 @@ def deposit(trials: int = 1000, out=sys.stdout):
     for c in range(0, trials, chunk):
         part = starts[c:c + chunk]
         t = time.perf_counter()
-        res = [_integrate(scene, s.copy(), engine) for s in part]
+        res = [relax(scene, s, engine) for s in part]
         rate_e.append(len(part) / (time.perf_counter() - t))
         conv_e += [r.converged for r in res]
         final_e += [r.positions for r in res]
@@ -94,7 +92,7 @@ def deposit(trials: int = 1000, out=sys.stdout):
     # 2. outcome agreement of the Newton finish with plain MD at the engine's dt
     agree = not_ms_engine = not_ms_plain = 0
     t = time.perf_counter()
-    plain_res = [_integrate(scene, s.copy(), plain) for s in starts]
+    plain_res = [relax(scene, s, plain) for s in starts]
     plain_rate = trials / (time.perf_counter() - t)
     for p_final, r in zip(final_e, plain_res):
         a, q = analyze(scene, p_final), analyze(scene, r.positions)
@@ -123,12 +121,12 @@ def deposit(trials: int = 1000, out=sys.stdout):
         " to the packing at fmax=1e-14")
     say(f"  {'fmax':>8} {'median dR':>11} {'max dR':>10} {'steps':>8} {'ms/trial':>9}")
     sub = starts[: min(200, trials)]
-    ref = [_integrate(scene, s.copy(), plain).positions for s in sub]
+    ref = [relax(scene, s, plain).positions for s in sub]
     mobile = [~analyze(scene, p).rattlers for p in ref]  # rattler positions carry no meaning
     for fmax in (1e-6, 1e-8, 1e-10, 1e-12, 1e-14):
         sc = Scene(n=7, width=scene.width, fmax=fmax)
         t = time.perf_counter()
-        res = [_integrate(sc, s.copy(), plain) for s in sub]
+        res = [relax(sc, s, plain) for s in sub]
         ms = 1e3 * (time.perf_counter() - t) / len(sub)
         d = [np.linalg.norm((r.positions - p)[m]) for r, p, m in zip(res, ref, mobile)]
         say(f"  {fmax:8.0e} {np.median(d):11.2e} {np.max(d):10.2e} {np.median([r.steps for r in res]):8.0f} {ms:9.3f}")

@@ -1,0 +1,194 @@
+"""``mspackings campaign`` and ``mspackings explore``: Dask jobs with progress and a summary.
+
+The command line only converts types: every value is checked, and every default applied, by
+the library (``_validate``, ``run_campaign``, ``run_exploration``); a bad value exits 2 with
+the library's message, the parameter named as its option.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+
+from ._protocols import campaign_protocols, settings_options
+from ._validate import InvalidParameter, check_number, store_exists
+from .cli import PROG, SCENE_OPTIONS, UsageError
+
+__all__ = ["cmd_campaign", "cmd_explore", "option_message", "protocol_fields"]
+
+
+def option_message(exc) -> str:
+    """The library's message, its parameter written as the command line's option."""
+    text = str(exc)
+    name = getattr(exc, "parameter", None)
+    if isinstance(exc, InvalidParameter) and name and text.startswith(name):
+        return f"--{name.replace('_', '-')}{text[len(name):]}"
+    return text
+
+
+def protocol_fields() -> dict:
+    """Each settings field of a campaign protocol -> (type, help, the protocols that have it)."""
+    out = {}
+    for name, spec in campaign_protocols().items():
+        for field, kind, default, text in settings_options(spec.settings):
+            if default is not None and default is not dataclasses.MISSING:
+                text = f"{text} (default {default:g})" if kind is not bool else text
+            elif default is dataclasses.MISSING:
+                text = f"{text} (required)"
+            _, text, owners = out.get(field, (kind, text, ()))
+            out[field] = (kind, text, owners + (name,))
+    return out
+
+
+def _scene_options(args) -> dict:
+    return {k: getattr(args, k) for k in SCENE_OPTIONS if getattr(args, k) is not None}
+
+
+def _protocol_options(args):
+    """The protocol's settings given on the command line (a dict for the library), or None."""
+    fields = protocol_fields()
+    given = {f: getattr(args, f) for f in fields if getattr(args, f, None) is not None}
+    name = args.protocol or (None if store_exists(args.store) else "deposition")
+    if name is not None:
+        for f in given:
+            if name not in fields[f][2]:
+                raise UsageError(f"--{f.replace('_', '-')} needs --protocol "
+                                 f"{' or '.join(fields[f][2])}")
+    if args.protocol is not None:
+        given["name"] = args.protocol
+    return given or None
+
+
+def _live_printer(quiet: bool, verbose: bool, line_of, urgent=lambda snap: False):
+    """Progress to stderr: a live line on a terminal, else a line every 10 s (each with -v,
+    and whenever ``urgent(snap)``); None with -q."""
+    if quiet:
+        return None
+    tty = sys.stderr.isatty()
+    state = {"last": 0.0}
+
+    def show(snap):
+        now = time.monotonic()
+        line = line_of(snap)
+        if tty:
+            sys.stderr.write("\r" + line)
+            sys.stderr.flush()
+        elif verbose or now - state["last"] >= 10.0 or urgent(snap):
+            state["last"] = now
+            sys.stderr.write(line + "\n")
+    return show
+
+
+def _progress_printer(quiet: bool, verbose: bool):
+    return _live_printer(quiet, verbose, lambda snap: (
+        f"trials {snap['trials_done']:>9d}  {snap['trials_per_second']:7.1f}/s  "
+        f"states {snap['n_states']:>6d}  last new {snap['last_new_trial']:>8d}  "
+        f"P(new) {snap['p_new']:.2e}"))
+
+
+
+def _explore_printer(quiet: bool, verbose: bool):
+    return _live_printer(quiet, verbose, lambda snap: (
+        f"{snap['stage']:>6}  vertices {snap['vertices_done']:>8d}/{snap['n_vertices']:<8d} "
+        f"frontier {snap['frontier']:>7d}  MS vertices {snap['ms_vertices']:>6d}  "
+        f"states {snap['n_states']:>5d}  {snap['traces_per_second']:7.0f} traces/s"),
+        urgent=lambda snap: snap["stage"] != "walk")
+
+
+def _warn_sampled_only(states, what, advice):
+    """The loud line about states trials found outside the explored catalog."""
+    sys.stderr.write(f"{PROG}: WARNING: {len(states)} states outside the explored catalog "
+                     f"({what} them: states {list(states)[:20]}{' ...' if len(states) > 20 else ''}); "
+                     f"evidence that the walk is incomplete; {advice}\n")
+
+
+
+def _connect(args):
+    from distributed import Client
+    address = args.scheduler
+    try:
+        if os.path.isfile(address):
+            return Client(scheduler_file=address, timeout=args.connect_timeout)
+        return Client(address, timeout=args.connect_timeout)
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"--scheduler {address}: no answer within {args.connect_timeout:g} s ({exc})") from None
+
+
+def _run_job(args, client, job):
+    """Run a campaign or an exploration: the library's bad-input errors exit 2 (a parameter
+    named as its option), the client is closed, a live progress line is ended."""
+    from mspackings.workflows import StoreError
+    try:
+        return job()
+    except (StoreError, ValueError) as exc:  # bad input found by the library (exit 2)
+        raise UsageError(option_message(exc)) from None
+    finally:
+        if client is not None:
+            client.close()
+        if not args.quiet and sys.stderr.isatty():
+            sys.stderr.write("\n")
+
+
+def _check_connect_timeout(args):
+    try:
+        check_number("connect_timeout", args.connect_timeout, 0.0, low_open=True)
+    except InvalidParameter as exc:
+        raise UsageError(option_message(exc)) from None
+
+
+def _job_options(args, names) -> dict:
+    """The options the user gave (the library's defaults apply to the others)."""
+    return {k: getattr(args, k) for k in names if getattr(args, k, None) is not None}
+
+
+def cmd_campaign(args) -> int:
+    from mspackings.workflows import run_campaign
+
+    _check_connect_timeout(args)
+    protocol = _protocol_options(args)
+    client = _connect(args) if args.scheduler else None
+    result = _run_job(args, client, lambda: run_campaign(
+        _scene_options(args), args.store, client=client, protocol=protocol,
+        mirror=None if args.no_mirror is None else False,
+        progress=_progress_printer(args.quiet, args.verbose),
+        **_job_options(args, ("seed", "batch_size", "min_trials", "max_trials",
+                              "saturation_factor", "workers", "commit_interval"))))
+    if result.sampled_only:
+        _warn_sampled_only(result.sampled_only, "sampling found", "explore STORE again: it seeds "
+                           "a walk from them")
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(f"{result.stopped}: {result.trials_done} trials, {result.n_states} states, last new "
+              f"state at trial {result.last_new_trial}, {result.wall_seconds:.1f} s "
+              f"({result.trials_per_second:.1f} trials/s this run), saturated={result.saturated}")
+    return 130 if result.stopped == "interrupted" else 0
+
+
+def cmd_explore(args) -> int:
+    from mspackings.workflows import run_exploration
+
+    _check_connect_timeout(args)
+    client = _connect(args) if args.scheduler else None
+    result = _run_job(args, client, lambda: run_exploration(
+        _scene_options(args), args.store, client=client,
+        mirror=None if args.no_mirror is None else False,
+        escape=not args.no_escape, gamma_star=not args.no_gamma_star,
+        progress=_explore_printer(args.quiet, args.verbose),
+        **_job_options(args, ("seed", "workers", "ceiling", "seeds", "max_vertices", "chunk",
+                              "commit_interval"))))
+    if result.sampled_only:
+        _warn_sampled_only(result.sampled_only, "even after seeding a walk from them, the walk "
+                           "has not found", "the walk is stopped (--max-vertices) or incomplete")
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(f"{result.stopped}: {result.n_vertices} vertices ({result.ms_vertices} MS, "
+              f"{result.marginal_vertices} marginal), {result.n_edges} edges, "
+              f"{result.n_degenerate} degenerate and {result.n_failed} failed traces, "
+              f"closed={result.closed}; {result.n_states} states ({result.explored_states} "
+              f"explored); {result.wall_seconds:.1f} s, {result.traces_per_second:.0f} traces/s")
+    return 130 if result.stopped == "interrupted" else 0
