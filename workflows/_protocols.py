@@ -106,7 +106,7 @@ def settings_options(settings: type) -> list[tuple[str, type, object, str]]:
     helps = _field_help(settings)
     out = []
     for f in dataclasses.fields(settings):
-        kind = str(f.type)
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
         python = bool if kind == "bool" else int if kind == "int" else float if "float" in kind else None
         if python is None:
             continue
