@@ -23,7 +23,7 @@ import numpy as np
 
 from ._boundary import displacement, wall_gaps
 from ._jit import jit
-from ._model import (Params, pair_energy, pair_force, pair_stiffness, pair_stress, pair_touches,
+from ._model import (pair_energy, pair_force, pair_stiffness, pair_stress, pair_touches,
                      wall_energy, wall_force, wall_stiffness)
 
 CONVERGED, BUDGET, BLOWUP = 0, 1, 2

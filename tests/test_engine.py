@@ -110,7 +110,7 @@ def test_forces_are_minus_the_gradient_of_an_independent_energy(rng, walls):
 def test_energy_is_conserved_without_damping_to_second_order_in_dt():
     scene = Scene(n=4, width=2.5, damping=0.0, gamma=0.01)
     k = kernels(True, True, False)
-    d, m = scene.diameters, scene.masses
+    m = scene.masses
     p = scene.params._replace(fmax=0.0)
     start = np.array([[0.6, 0.6], [1.8, 0.7], [1.0, 1.7], [1.9, 2.0]])
     errors = []
