@@ -22,3 +22,16 @@ if CACHE and not numba.config.CACHE_DIR:
 def jit(function):
     """``numba.njit`` with the project's settings: no fastmath, no parallel, cached on disk."""
     return numba.njit(cache=CACHE)(function)
+
+
+def jit_borrowing(function):
+    """:func:`jit` for a hot kernel that takes arrays but allocates none: compiled without
+    numba's reference counting (``_nrt=False``).
+
+    An ordinary compiled function increfs and decrefs every array it is passed, two calls into
+    numba's runtime per array per call. The integrator calls the force kernel once a step with
+    six arrays, and those calls cost about as much as the forces of a few disks (measured:
+    125 -> 90 ns a step at N = 3, 223 -> 171 ns at N = 7). Such a kernel only borrows its
+    arguments from the caller, which holds them; numba refuses to compile it if it allocates.
+    """
+    return numba.njit(cache=CACHE, _nrt=False)(function)

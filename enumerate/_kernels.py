@@ -22,7 +22,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ._boundary import displacement, wall_gaps
-from ._jit import jit
+from ._jit import jit, jit_borrowing
 from ._model import (pair_energy, pair_force, pair_stiffness, pair_stress, pair_touches,
                      wall_energy, wall_force, wall_stiffness)
 
@@ -38,7 +38,7 @@ ENERGY_CHECK_EVERY = 1024
 WALL_AXIS = (0, 0, 1)
 
 
-@jit
+@jit_borrowing
 def _forces(pos, vel, p, fc, ft, floor_y, floor_v, walls, gravity, damping):
     """Conservative forces into ``fc``, conservative plus damping into ``ft``; max |fc|^2.
 
@@ -387,7 +387,7 @@ def _newton(pos, p, max_iter, minimum_only, walls, gravity, damping):
     return False
 
 
-@jit
+@jit_borrowing
 def _kick_drift(pos, vel, ft, inv_m, dt):
     """Velocity Verlet's opening half kick and drift of every disk, in place."""
     half = 0.5 * dt
@@ -398,7 +398,7 @@ def _kick_drift(pos, vel, ft, inv_m, dt):
         pos[i, 1] += dt * vel[i, 1]
 
 
-@jit
+@jit_borrowing
 def _kick(vel, ft, inv_m, dt):
     """Velocity Verlet's closing half kick of every disk, in place."""
     half = 0.5 * dt
@@ -499,7 +499,7 @@ def _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, walls, gravity, 
     return work, _mechanical_energy(pos, vel, p, yf, walls, gravity, damping)
 
 
-@jit
+@jit_borrowing
 def _floor_power(pos, vel, p, floor_y, floor_v, walls, damping):
     """Power the floor (spring and contact damping) delivers to the disks: sum F_i,y v_floor."""
     power = 0.0
