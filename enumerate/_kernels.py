@@ -25,6 +25,8 @@ from ._boundary import displacement, wall_gaps
 from ._jit import jit, jit_borrowing
 from ._model import (pair_energy, pair_force, pair_stiffness, pair_stress, pair_touches,
                      wall_energy, wall_force, wall_stiffness)
+from ._start import _sample
+from ._stream import stream_for
 
 CONVERGED, BUDGET, BLOWUP = 0, 1, 2
 #: Zero tolerance lambda_0 = max(ZERO_TOLERANCE_GAMMA gamma, ZERO_TOLERANCE_EPS eps_mach lambda_max).
@@ -463,6 +465,41 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_ev
 
 
 @jit
+def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
+             newton_every, newton_iter, positions, converged, max_force, steps,
+             walls, gravity, damping):
+    """Deposition trials ``trials`` of a campaign in one call: start, dynamics, result rows.
+
+    Trial k draws its start from the stream of (seed, k) (:func:`._stream.stream_for`, the
+    numbers of ``trial_rng(seed, k)``) with :func:`._start._sample`, then relaxes from rest by
+    :func:`_integrate` with the energy limit the Python path uses, so a row is bit-identical to
+    ``random_start`` + ``relax`` of that trial. Rows whose start hits ``max_attempts`` are left
+    as they are (the caller fills them NaN, False, inf, 0). Returns -1, or the row of the first
+    trial that blew up (its steps written; the rows after it untouched).
+    """
+    n = p.diam.shape[0]
+    stream = np.empty(4, dtype=np.uint64)
+    pos = np.empty((n, 2))
+    vel = np.empty((n, 2))
+    for row in range(trials.shape[0]):
+        stream_for(seed_words, trials[row], stream)
+        if _sample(stream, p.diam, p.width, height, max_attempts, pos) < 0:
+            continue
+        vel[:, :] = 0.0
+        e0 = _potential_energy(pos, p, 0.0, walls, gravity, damping)
+        energy_limit = e0 + 0.5 * abs(e0) + 1e-9
+        status, k, worst = _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force,
+                                      newton_every, newton_iter, walls, gravity, damping)
+        steps[row] = k
+        if status == BLOWUP:
+            return row
+        positions[row] = pos
+        converged[row] = status == CONVERGED
+        max_force[row] = math.sqrt(worst)
+    return -1
+
+
+@jit
 def _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, walls, gravity, damping):
     """Velocity Verlet for ``n_steps`` with the floor at ``y_f(t) = A (sin(w t + p) - sin p)``.
 
@@ -562,12 +599,20 @@ def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
                           newton_iter, W, G, D)
 
     @jit
+    def deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
+                newton_every, newton_iter, positions, converged, max_force, steps):
+        return _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps,
+                        newton_force, newton_every, newton_iter, positions, converged,
+                        max_force, steps, W, G, D)
+
+    @jit
     def vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase):
         return _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, W, G, D)
 
     return SimpleNamespace(forces=forces, vibrate=vibrate, conservative_forces=conservative_forces,
                            potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
-                           contact_list=contact_list, newton=newton, integrate=integrate)
+                           contact_list=contact_list, newton=newton, integrate=integrate,
+                           deposit=deposit)
 
 
 def kernels_for(scene) -> SimpleNamespace:
@@ -584,8 +629,10 @@ def kernels_for(scene) -> SimpleNamespace:
         ``potential_energy(pos, p)``, ``hessian(pos, p, min_force, keep, out)``,
         ``overlaps(pos, p, pairs, wall)``, ``contact_list(pos, p, min_force)``,
         ``newton(pos, p, max_iter)``, ``integrate(pos, vel, p, dt, max_steps, energy_limit,
-        newton_force, newton_every, newton_iter)`` and ``vibrate(pos, vel, p, dt, n_steps,
-        amplitude, omega, phase)``, where ``p`` is the scene's :class:`~._model.Params`
-        (``scene.params``).
+        newton_force, newton_every, newton_iter)``, ``deposit(seed_words, trials, p, height,
+        max_attempts, dt, max_steps, newton_force, newton_every, newton_iter, positions,
+        converged, max_force, steps)`` (a batch of trials, :func:`_deposit`) and ``vibrate(pos,
+        vel, p, dt, n_steps, amplitude, omega, phase)``, where ``p`` is the scene's
+        :class:`~._model.Params` (``scene.params``).
     """
     return kernels(scene.has_walls, scene.has_gravity, scene.damping > 0.0)

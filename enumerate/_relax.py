@@ -8,9 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import BLOWUP, BUDGET, CONVERGED, kernels_for
+from ._kernels import BLOWUP, CONVERGED, kernels_for
 from ._scene import Scene
-from ._start import random_start, trial_rng
+from ._start import acceptance_rate
+from ._stream import seed_words
 
 __all__ = ["Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
            "TimeStepError", "TIME_STEP_FRACTION"]
@@ -25,6 +26,9 @@ TIME_STEP_FRACTION = 1.0 / 20.0
 NEWTON_FORCE = 1e-3
 NEWTON_EVERY = 200
 NEWTON_ITER = 12
+#: Trials per compiled call of :func:`run_trials` (a whole batch runs without Python per trial;
+#: the chunks only let an interrupt through).
+DEPOSIT_CHUNK = 256
 
 
 class TimeStepError(RuntimeError):
@@ -137,6 +141,19 @@ def _check_positions(scene: Scene, positions) -> np.ndarray:
     return np.ascontiguousarray(pos)
 
 
+def _newton_force(scene: Scene, protocol) -> float:
+    """The force below which the Newton finish is tried (0: never)."""
+    weight = scene.gravity if scene.has_gravity else 1.0
+    return NEWTON_FORCE * weight if protocol.newton else 0.0
+
+
+def _blowup(scene: Scene, dt: float, steps: int) -> TimeStepError:
+    return TimeStepError(
+        f"time_step: the integration blew up after {steps} steps (the energy grew by more than "
+        f"half its start value, or became NaN); dt = {dt:.3g} is too large for this scene, "
+        f"use a time step below {time_step(scene):.3g}")
+
+
 def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None = None) -> Relaxed:
     """Damped dynamics from ``pos`` (moved in place) at velocities ``vel`` (default at rest)."""
     k = kernels_for(scene)
@@ -146,15 +163,10 @@ def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None =
     e0 = k.potential_energy(pos, params)
     e0 += 0.5 * float(np.sum(params.mass[:, None] * vel * vel))
     energy_limit = e0 + 0.5 * abs(e0) + 1e-9
-    weight = scene.gravity if scene.has_gravity else 1.0
-    newton_force = NEWTON_FORCE * weight if protocol.newton else 0.0
     status, steps, worst = k.integrate(pos, vel, params, dt, protocol.max_steps, energy_limit,
-                                       newton_force, NEWTON_EVERY, NEWTON_ITER)
+                                       _newton_force(scene, protocol), NEWTON_EVERY, NEWTON_ITER)
     if status == BLOWUP:
-        raise TimeStepError(
-            f"time_step: the integration blew up after {steps} steps (energy grew past "
-            f"{energy_limit:.3g} or became NaN); dt = {dt:.3g} is too large for this scene, "
-            f"use a time step below {time_step(scene):.3g}")
+        raise _blowup(scene, dt, steps)
     return Relaxed(pos, status == CONVERGED, int(steps), math.sqrt(worst))
 
 
@@ -242,13 +254,15 @@ def run_trials(scene: Scene, seed: int, trials, protocol: Deposition | None = No
     converged = np.zeros(t, dtype=bool)
     max_force = np.full(t, np.inf)
     steps = np.zeros(t, dtype=np.int64)
-    for row, k in enumerate(idx):
-        start = random_start(scene, trial_rng(seed, int(k)))
-        if start is None:
-            continue
-        res = _integrate(scene, start, protocol)
-        positions[row] = res.positions
-        converged[row] = res.converged
-        max_force[row] = res.max_force
-        steps[row] = res.steps
+    _, max_attempts = acceptance_rate(scene)
+    dt = protocol.time_step or time_step(scene)
+    deposit, words, newton_force = kernels_for(scene).deposit, seed_words(seed), _newton_force(
+        scene, protocol)
+    for a in range(0, t, DEPOSIT_CHUNK):  # compiled chunks; Ctrl-C is seen between them
+        b = min(t, a + DEPOSIT_CHUNK)
+        blown = deposit(words, idx[a:b], scene.params, scene.height, max_attempts, dt,
+                        protocol.max_steps, newton_force, NEWTON_EVERY, NEWTON_ITER,
+                        positions[a:b], converged[a:b], max_force[a:b], steps[a:b])
+        if blown >= 0:
+            raise _blowup(scene, dt, int(steps[a + blown]))
     return Trials(idx, positions, converged, max_force, steps)

@@ -5,8 +5,12 @@ from __future__ import annotations
 import functools
 import math
 
-from ._jit import jit
 import numpy as np
+from numba import types
+from numba.extending import overload
+
+from ._jit import jit
+from ._stream import next_double
 
 __all__ = ["random_start", "acceptance_rate", "StartError", "trial_rng"]
 
@@ -26,14 +30,29 @@ class StartError(ValueError):
     """A scene whose random start cannot be drawn at a workable rate."""
 
 
+def uniform(source):
+    """The next uniform double of ``source``: a numpy Generator or a compiled stream
+    (:mod:`._stream`, the same numbers); compiled code only."""
+    raise NotImplementedError("uniform is compiled only")
+
+
+@overload(uniform)
+def _uniform(source):
+    if isinstance(source, types.Array):
+        return lambda source: next_double(source)
+    return lambda source: source.random()
+
+
 @jit
 def _draw(rng, diam, width, height, out):
-    """One attempt: place all disks independently; True if no two overlap (early exit)."""
+    """One attempt: place all disks independently; True if no two overlap (early exit).
+
+    ``rng`` is a numpy Generator or a compiled stream (:func:`uniform`)."""
     n = diam.shape[0]
     for i in range(n):
         a = 0.5 * diam[i]
-        x = a + (width - 2.0 * a) * rng.random()
-        y = a + (height - 2.0 * a) * rng.random()
+        x = a + (width - 2.0 * a) * uniform(rng)
+        y = a + (height - 2.0 * a) * uniform(rng)
         for j in range(i):
             s = a + 0.5 * diam[j]
             dx = x - out[j, 0]

@@ -1,18 +1,17 @@
 """Exhaustive enumeration (issue: exploration): the explored catalog against sampling.
 
 The oracle is sampling, which shares no code with the walk: a saturated campaign's states (run
-here at N = 3, stored once for N = 4 from ``mspackings campaign STORE``, the README's default
-scene, seed 0: 73,580 trials, 17 states, in ``data/n4_w2.65_saturated_campaign.npz``) must all
+here at N = 3; stored once for N = 4 from ``mspackings campaign STORE``, the README's default
+scene, seed 0: 73,580 trials, 17 states, in ``data/n4_w2.65_saturated_campaign.npz``, and for
+N = 5 (seed 0, width 2.65) in ``data/n5_w2.65_saturated_campaign.npz``) must all
 be in the explored catalog, by the catalog's own identity rule (same spectrum within the
 spectral tolerance and Delta R below Delta R*; both are exact criteria of the model, not fitted
 to this code). The soft catalog is also checked state by state with the stability layer.
 """
 
-import os
 import random
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -60,6 +59,21 @@ def find_state(scene, cat, positions, rattlers, eigenvalues):
     return hits
 
 
+def assert_holds_reference(scene, store, name):
+    """Every state of a stored saturated campaign is in the explored catalog exactly once."""
+    ref = np.load(DATA / name)
+    explored = open_catalog(store)
+    print(f"N = {scene.n}, width {scene.width}: explored {explored.attrs['n_states']} states, "
+          f"the saturated campaign ({int(ref['trials'])} trials) {len(ref['count'])}")
+    found = set()
+    for s in range(len(ref["count"])):
+        hits = find_state(scene, explored, ref["positions"][s], ref["rattlers"][s],
+                          ref["eigenvalues"][s])
+        assert len(hits) == 1, f"sampled state {s} (count {ref['count'][s]}) found {len(hits)} times"
+        found.add(hits[0])
+    assert len(found) == len(ref["count"]) <= explored.attrs["n_states"]
+
+
 def store_arrays(path):
     cat = open_catalog(path)
     out = {f"states/{k}": v for k, v in cat.states.items()}
@@ -98,16 +112,7 @@ def test_n3_every_state_of_a_saturated_campaign_is_explored(explored_n3, client,
 def test_n4_explored_catalog_holds_the_stored_saturated_campaign(explored_n4):
     path, result = explored_n4
     assert result.closed and result.n_failed == 0
-    ref = np.load(DATA / "n4_w2.65_saturated_campaign.npz")
-    explored = open_catalog(path)
-    print(f"N = 4, width 2.65: explored {explored.attrs['n_states']} states, the saturated "
-          f"campaign ({int(ref['trials'])} trials) {len(ref['count'])}")
-    found = set()
-    for s in range(len(ref["count"])):
-        hits = find_state(N4, explored, ref["positions"][s], ref["rattlers"][s], ref["eigenvalues"][s])
-        assert len(hits) == 1, f"sampled state {s} (count {ref['count'][s]}) found {len(hits)} times"
-        found.add(hits[0])
-    assert len(found) == len(ref["count"])
+    assert_holds_reference(N4, path, "n4_w2.65_saturated_campaign.npz")
 
 
 def test_a_campaign_on_the_explored_store_finds_nothing_outside_it(explored_n4, client, tmp_path):
@@ -347,18 +352,12 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(explored_n3, tmp_path,
 
 
 @pytest.mark.slow
-def test_n5_a_long_campaign_on_the_explored_store_finds_nothing_outside_it(client, tmp_path):
-    """N = 5, width 2.65: 60,000 trials (about two minutes here) on the explored store meet no
-    state outside it, so the missing probability mass is below 3 / 60,000 at 95 %. (A saturated
-    N = 5 campaign needs of the order of 1e6 trials: too long for this suite.)"""
+def test_n5_explored_catalog_holds_the_stored_saturated_campaign(client, tmp_path):
+    """N = 5, width 2.65: every state of a saturated campaign (seed 0, run to the 10x rule,
+    stored in ``data/n5_w2.65_saturated_campaign.npz`` by ``data/saturated_reference.py``) is
+    in the explored catalog exactly once; the campaign shares no code with the walk."""
     scene = Scene(n=5, width=2.65)
     store = tmp_path / "e"
     result = run_exploration(scene, store, client=client)
     assert result.closed
-    sampling = run_campaign(None, store, client=client, min_trials=60_000, max_trials=60_000,
-                            saturation_factor=1e9)
-    cat = open_catalog(store)
-    sampled = int((cat.states["origin"] >= 2).sum())
-    print(f"N = 5, width 2.65: explored {result.n_states} states; {sampling.trials_done} trials "
-          f"sampled {sampled} of them and nothing else")
-    assert sampling.sampled_only == () and cat.attrs["n_states"] == result.n_states
+    assert_holds_reference(scene, store, "n5_w2.65_saturated_campaign.npz")

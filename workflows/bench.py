@@ -1,9 +1,15 @@
-"""Benchmarks: ``python -m mspackings.workflows.bench deposit|scaling|vibrated [--trials T]``.
+"""Benchmarks: ``python -m mspackings.workflows.bench WHAT [--trials T]``, WHAT one of the below.
 
-``deposit``: for N = 7, width 4.25314, gamma 1.85e-3, fmax 1e-14, side by side in one process,
-trials per second of the engine and of the plain baseline (:mod:`._baseline`), their ratio, the
-fractions converged, the outcome agreement of the Newton finish with plain MD, the cost of
-classifying a trial, and tables of error against run time (time step; force threshold).
+``deposit``: side by side in one process, trials per second of the engine (a campaign's batch,
+classification included) and of the plain baseline (:mod:`._baseline`) for N = 3, 5, 7, 10 and
+their ratios; where an N = 7 trial's time goes (start, dynamics, classification); ns per step
+for N = 3, 7, 15, 30; then, at N = 7 (width 4.25314, gamma 1.85e-3, fmax 1e-14), the outcome
+agreement of the Newton finish with plain MD and the table of error against run time for the
+force threshold.
+
+``timestep``: error against run time for the time step: the state distribution at dt = 0.05,
+0.111, 0.157 and 0.222 (N = 5, width 2.65, height 6; ``--trials`` per dt, default 100,000),
+chi-square and total-variation distance against dt = 0.05.
 
 ``scaling``: trials per second of a campaign on 1 and on 2 local workers (N = 7), and the share
 of wall time the client spends merging and committing.
@@ -31,7 +37,6 @@ import numpy as np
 
 from mspackings.enumerate import (Deposition, Scene, Vibrated, random_start, relax, run_trials,
                                   run_vibrated, time_step, trial_rng)
-from mspackings.graphs import contacts_key
 from mspackings.stability import SpectrumIndex, analyze
 
 from ._baseline import BASELINE_DT, plain_relax
@@ -55,39 +60,131 @@ def _baseline_trial(scene, start):
                             scene.wall_energy, scene.damping, scene.fmax, BASELINE_DT, 4_000_000)
 
 
+#: Scenes of the speed table, (n, width, height or None for the scene's default, fmax).
+#: N = 10 needs a taller start box than the default (whose start is accepted at a rate below
+#: 1e-6), and with it an fmax above the double-precision floor of that box.
+SPEED_SCENES = ((3, 2.65, None, 1e-14), (5, 2.65, None, 1e-14), (7, 4.25314, None, 1e-14),
+                (10, 4.25314, 12.0, 2e-14))
+#: Scenes of the ns-per-step table (tall start boxes at large N, fmax at the box's floor).
+STEP_SCENES = ((3, 2.65, None, 1e-14), (7, 4.25314, None, 1e-14), (15, 6.0, 20.0, 1e-13),
+               (30, 8.0, 40.0, 3e-13))
+
+
+def _scene(n, width, height, fmax, **extra):
+    return Scene(n=n, width=width, fmax=fmax, **({} if height is None else {"height": height}),
+                 **extra)
+
+
+def speed(trials: int = 400, repeats: int = 5, seed: int = 2009, say=print):
+    """Trials per second of the engine (a campaign's batch: ``run_batch``, start, dynamics and
+    classification) and of the plain baseline (``random_start`` + :func:`._baseline.plain_relax`)
+    for the scenes of :data:`SPEED_SCENES`, interleaved, with their ratio (median over repeats).
+    The baseline runs a tenth of the trials of each repeat (it is the slow one)."""
+    from ._batch import run_batch
+    say(f"\n[speed] trials per second, one core, median of {repeats} interleaved repeats; the "
+        f"engine a batch of {trials} trials (classification included), the baseline {trials // 10}")
+    say(f"  {'N':>3} {'engine /s':>10} {'baseline /s':>12} {'ratio':>7}   (ratio range)")
+    ratios = {}
+    for n, width, height, fmax in SPEED_SCENES:
+        scene = _scene(n, width, height, fmax, gamma=SCENE.gamma)
+        sd, pd = scene.to_dict(), Deposition().to_dict()
+        run_batch(sd, pd, seed, 0, 2)
+        _baseline_trial(scene, random_start(scene, trial_rng(seed, 0)))
+        rate_e, rate_b = [], []
+        for r in range(repeats):
+            first = 1 + r * trials
+            t = time.perf_counter()
+            run_batch(sd, pd, seed, first, first + trials)
+            rate_e.append(trials / (time.perf_counter() - t))
+            t = time.perf_counter()
+            for k in range(first, first + trials // 10):
+                _baseline_trial(scene, random_start(scene, trial_rng(seed, k)))
+            rate_b.append((trials // 10) / (time.perf_counter() - t))
+        rs = [a / b for a, b in zip(rate_e, rate_b)]
+        ratios[n] = statistics.median(rs)
+        say(f"  {n:3d} {statistics.median(rate_e):10.1f} {statistics.median(rate_b):12.2f} "
+            f"{ratios[n]:6.1f}x   ({min(rs):.1f} to {max(rs):.1f})")
+    return ratios
+
+
+def stages(trials: int = 400, repeats: int = 5, seed: int = 2009, say=print):
+    """Where an N = 7 trial's time goes: start, dynamics, classification (median of repeats).
+
+    The start is timed as a batch of trials with a one-step budget (the start and one force
+    evaluation); the dynamics as the full batch less that; classification per converged trial.
+    """
+    from ._batch import _classify
+    scene = SCENE
+    one_step = Deposition(max_steps=1)
+    run_trials(scene, seed, range(2), one_step)
+    start_ms, dyn_ms, cls_ms, steps = [], [], [], []
+    for r in range(repeats):
+        ks = range(1 + r * trials, 1 + (r + 1) * trials)
+        t = time.perf_counter()
+        run_trials(scene, seed, ks, one_step)
+        t_start = time.perf_counter() - t
+        t = time.perf_counter()
+        res = run_trials(scene, seed, ks)
+        t_all = time.perf_counter() - t
+        t = time.perf_counter()
+        _classify(scene, res, True)
+        t_cls = time.perf_counter() - t
+        start_ms.append(1e3 * t_start / trials)
+        dyn_ms.append(1e3 * (t_all - t_start) / trials)
+        cls_ms.append(1e3 * t_cls / trials)
+        steps.append(float(np.median(res.steps)))
+    a, b, c = (statistics.median(x) for x in (start_ms, dyn_ms, cls_ms))
+    total = a + b + c
+    say(f"\n[stages] N = 7, ms per trial (median of {repeats} repeats of {trials} trials; "
+        f"median {statistics.median(steps):.0f} steps at dt = {time_step(scene):.4f})")
+    for name, value in (("random start", a), ("dynamics + Newton finish", b),
+                        ("classification (analyze + key)", c)):
+        say(f"  {name:32s} {value:7.3f} ms  {value / total:6.1%}")
+    say(f"  {'total':32s} {total:7.3f} ms")
+
+
+def step_cost(trials: int = 40, repeats: int = 5, seed: int = 2009, say=print):
+    """ns per integrator step, engine (Newton off: steps only) against the baseline's step."""
+    from mspackings.enumerate import kernels_for
+    say(f"\n[step cost] ns per step (median of {repeats} repeats; the same starts for both; "
+        f"engine dt = the scene's, baseline dt = {BASELINE_DT})")
+    say(f"  {'N':>3} {'engine ns':>10} {'baseline ns':>12} {'ratio':>7}")
+    for n, width, height, fmax in STEP_SCENES:
+        scene = _scene(n, width, height, fmax)
+        k, p = kernels_for(scene), scene.params
+        dt = time_step(scene)
+        starts = [random_start(scene, trial_rng(seed, j)) for j in range(trials)]
+        count = max(1, trials // (10 if n < 15 else 4))
+        e_ns, b_ns = [], []
+        for _ in range(repeats):
+            steps, t = 0, time.perf_counter()
+            for x in starts:
+                steps += k.integrate(x.copy(), np.zeros_like(x), p, dt, 4_000_000, np.inf,
+                                     0.0, 1, 0)[1]
+            e_ns.append(1e9 * (time.perf_counter() - t) / steps)
+            steps, t = 0, time.perf_counter()
+            for x in starts[:count]:
+                steps += _baseline_trial(scene, x)[1][1]
+            b_ns.append(1e9 * (time.perf_counter() - t) / steps)
+        e, b = statistics.median(e_ns), statistics.median(b_ns)
+        say(f"  {n:3d} {e:10.0f} {b:12.0f} {b / e:6.2f}x")
+
+
 def deposit(trials: int = 1000, out=sys.stdout):
     say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
     scene = SCENE
     say(f"machine: {machine()}")
     say(f"scene: N={scene.n} width={scene.width} gamma={scene.gamma} fmax={scene.fmax}; "
         f"engine dt={time_step(scene):.4f} (1/20 of the wall-contact period), baseline dt={BASELINE_DT}")
+    speed(max(100, trials // 2), say=say)
+    stages(max(100, trials // 2), say=say)
+    step_cost(say=say)
     starts = [random_start(scene, trial_rng(2009, k)) for k in range(trials)]
     engine, plain = Deposition(), Deposition(newton=False)
-    relax(scene, starts[0], engine)
-    relax(scene, starts[0], plain)
-    _baseline_trial(scene, starts[0])
-
-    # 1. speed, interleaved in chunks: engine and baseline on the same starts
     chunk = 25
-    rate_e, rate_b, conv_e, conv_b, final_e, steps_e = [], [], [], [], [], []
+    final_e = []
     for c in range(0, trials, chunk):
-        part = starts[c:c + chunk]
-        t = time.perf_counter()
-        res = [relax(scene, s, engine) for s in part]
-        rate_e.append(len(part) / (time.perf_counter() - t))
-        conv_e += [r.converged for r in res]
-        final_e += [r.positions for r in res]
-        steps_e += [r.steps for r in res]
-        if c < trials // 4 + 1:  # the baseline is slow: a quarter of the trials, same starts
-            t = time.perf_counter()
-            base = [_baseline_trial(scene, s) for s in part]
-            rate_b.append(len(part) / (time.perf_counter() - t))
-            conv_b += [b[1][0] for b in base]
-    e, b = statistics.median(rate_e), statistics.median(rate_b)
-    say("\n[speed] trials per second per core (median of chunks of 25)")
-    say(f"  engine   {e:9.1f} /s   converged {np.mean(conv_e):.4f} of {len(conv_e)}   median steps {np.median(steps_e):.0f}")
-    say(f"  baseline {b:9.1f} /s   converged {np.mean(conv_b):.4f} of {len(conv_b)}")
-    say(f"  ratio engine / baseline: {e / b:.2f}x")
+        final_e += [relax(scene, s, engine).positions for s in starts[c:c + chunk]]
 
     # 2. outcome agreement of the Newton finish with plain MD at the engine's dt
     agree = not_ms_engine = not_ms_plain = 0
@@ -101,20 +198,9 @@ def deposit(trials: int = 1000, out=sys.stdout):
         ok = (np.array_equal(a.rattlers, q.rattlers) and a.contact_set() == q.contact_set()
               and np.abs(p_final[~a.rattlers] - r.positions[~a.rattlers]).max() <= 1e-9)
         agree += ok
-    say(f"\n[newton finish] plain MD at the engine's dt: {plain_rate:.1f} trials/s "
-        f"(the finish alone gives {e / plain_rate:.2f}x)")
+    say(f"\n[newton finish] plain MD at the engine's dt: {plain_rate:.1f} trials/s")
     say(f"  same contact network and non-rattler positions within 1e-9: {agree}/{trials} = {agree / trials:.4f}")
     say(f"  not MS: engine {not_ms_engine}/{trials}, plain MD {not_ms_plain}/{trials}")
-
-    # 3. classification cost against the trial
-    t = time.perf_counter()
-    for p in final_e:
-        a = analyze(scene, p)
-        if a.stable:
-            contacts_key(scene.species, a.rattlers, a.pair_contacts, a.wall_contacts)
-    classify = (time.perf_counter() - t) / trials
-    say(f"\n[classification] analyze + canonical key: {1e3 * classify:.3f} ms per trial = "
-        f"{classify * e:.3f} of a trial")
 
     # 4. error against run time: force threshold (same trajectory, plain MD)
     say("\n[error vs run time: force threshold] plain MD, same trajectory; Delta R (non-rattlers)"
@@ -131,25 +217,49 @@ def deposit(trials: int = 1000, out=sys.stdout):
         d = [np.linalg.norm((r.positions - p)[m]) for r, p, m in zip(res, ref, mobile)]
         say(f"  {fmax:8.0e} {np.median(d):11.2e} {np.max(d):10.2e} {np.median([r.steps for r in res]):8.0f} {ms:9.3f}")
 
-    # 5. error against run time: time step (trajectories differ: distributions of states)
-    small = Scene(n=4, width=2.65)
-    m = max(1000, 2 * trials)
-    say(f"\n[error vs run time: time step] N=4 width 2.65, {m} trials each; total variation "
-        f"distance of the state distribution to dt=0.025, and its sampling level")
+    say("\n[error vs run time: time step] see `bench timestep` (100,000 trials per time step)")
+
+
+#: Time steps of the time-step table: the baseline's, the engine's, and two larger ones.
+TIME_STEPS = (0.05, 0.111, 0.157, 0.222)
+
+
+def time_steps(trials: int = 100_000, seed: int = 77, out=sys.stdout):
+    """Error against run time for the time step: the state distribution at each dt of
+    :data:`TIME_STEPS` against the smallest's (N = 5, width 2.65, height 6; ``trials`` per dt).
+
+    Trajectories are chaotic, so a time step is judged by the distribution of outcomes it
+    gives (states by spectrum, not MS, unconverged), each dt on its own seed: a chi-square
+    against dt = 0.05 with rare outcomes pooled, and the total-variation distance beside its sampling level (the median TV
+    between two multinomial resamples of the reference).
+    """
+    say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
+    kwargs, _ = DISTRIBUTION_SCENES["n5"]
+    scene = Scene(**kwargs)
+    say(f"machine: {machine()}")
+    say(f"[error vs run time: time step] {kwargs}, {trials} trials per time step, seeds "
+        f"{seed} to {seed + len(TIME_STEPS) - 1} (independent samples)")
     index = SpectrumIndex()
-    dists = {}
-    for dt in (0.025, 0.05, 0.111, 0.157, 0.222):
+    ids, cost = {}, {}
+    for i, dt in enumerate(TIME_STEPS):
+        # a seed of its own per dt: on the same starts most trials end in the same state at
+        # any dt, and two correlated samples would make the chi-square look better than it is
         t = time.perf_counter()
-        res = run_trials(small, 77, range(m), Deposition(time_step=dt))
-        ms = 1e3 * (time.perf_counter() - t) / m
-        dists[dt] = (_counts(_state_ids(small, res, index)), ms, res.converged.mean())
-    ref_counts = dists[0.025][0]
+        res = run_trials(scene, seed + i, range(trials), Deposition(time_step=dt))
+        cost[dt] = 1e3 * (time.perf_counter() - t) / trials
+        ids[dt] = _state_ids(scene, res, index, outcomes=True)
+    ref = ids[TIME_STEPS[0]]
     rng = np.random.default_rng(0)
-    for dt, (counts, ms, conv) in dists.items():
-        tv = _tv(ref_counts, counts)
-        null = np.median([_tv(_resample(rng, ref_counts), _resample(rng, ref_counts)) for _ in range(200)])
-        say(f"  dt={dt:6.3f}  TV={tv:.3f}  (same-distribution level {null:.3f})  "
-            f"{ms:.3f} ms/trial  converged {conv:.4f}  states {len(counts)}")
+    ref_counts = _counts(ref)
+    null = np.median([_tv(_resample(rng, ref_counts), _resample(rng, ref_counts))
+                      for _ in range(200)])
+    say(f"  {'dt':>6} {'ms/trial':>9} {'states':>7} {'not MS':>7} {'TV':>6} {'chi2':>8} {'dof':>4} "
+        f"{'p':>8}   (TV sampling level {null:.4f})")
+    for dt in TIME_STEPS:
+        stat, dof, p = chi_square(ref, ids[dt])
+        say(f"  {dt:6.3f} {cost[dt]:9.3f} {len(_counts(ids[dt])):7d} "
+            f"{int(np.sum(ids[dt] == -1)):7d} {_tv(ref_counts, _counts(ids[dt])):6.4f} "
+            f"{stat:8.1f} {dof:4d} {p:8.3g}")
 
 
 def _state_ids(scene, trials, index, outcomes: bool = False) -> np.ndarray:
@@ -342,7 +452,8 @@ def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
-    parser.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution"])
+    parser.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution",
+                                         "timestep"])
     parser.add_argument("--trials", type=int, default=None)
     parser.add_argument("--scene", choices=sorted(DISTRIBUTION_SCENES), default="n7",
                         help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")
@@ -351,6 +462,8 @@ def main(argv=None) -> int:
         deposit(args.trials or 1000)
     elif args.what == "distribution":
         distribution(args.scene, args.trials)
+    elif args.what == "timestep":
+        time_steps(args.trials or 100_000)
     elif args.what == "vibrated":
         vibrated(args.trials or 300)
     else:

@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--seed", type=_int, default=0)
 
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
-    b.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution"])
+    b.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution", "timestep"])
     b.add_argument("--trials", type=_int, default=None)
     b.add_argument("--scene", choices=["n5", "n7"], default="n7",
                    help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")

@@ -1,0 +1,65 @@
+"""The compiled trial stream and the batch kernel against their independent references.
+
+Oracle for the stream: numpy itself (``Generator(PCG64(SeedSequence(seed, spawn_key=(k,))))``),
+compared number for number, so the tolerance is zero: the two run the same integer algorithm
+and the same conversion to a double. Oracle for the batch: the per-trial Python path
+(``random_start`` with numpy's Generator, then ``relax``), compared bit for bit, since the batch
+makes the same floating-point operations in the same order.
+"""
+
+import numpy as np
+import pytest
+
+from mspackings.enumerate import Deposition, Scene, random_start, relax, run_trials, trial_rng
+from mspackings.enumerate._stream import next_double, seed_words, stream_for
+
+SEEDS = (0, 1, 2009, 2**32 - 1, 2**32, 2**40 + 5, 2**70 + 3, 2**130 + 11)
+KEYS = (0, 1, 7, 12345, 2**32 - 1, 2**32 + 7, 2**62 + 1)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_stream_is_numpys_number_for_number(seed):
+    # seeds of one to five 32-bit words (the padding of short entropy to the pool size, and
+    # long entropy mixed in after the pool), keys of one and two words
+    for key in KEYS:
+        stream = np.zeros(4, dtype=np.uint64)
+        stream_for(seed_words(seed), key, stream)
+        got = np.array([next_double(stream) for _ in range(64)])
+        assert np.array_equal(got, trial_rng(seed, key).random(64)), (seed, key)
+
+
+def test_a_different_seed_or_key_gives_a_different_stream():
+    first = {}
+    for seed in (0, 1):
+        for key in (0, 1):
+            stream = np.zeros(4, dtype=np.uint64)
+            stream_for(seed_words(seed), key, stream)
+            first[seed, key] = next_double(stream)
+    assert len(set(first.values())) == 4
+
+
+def test_seed_words_refuse_a_negative_seed():
+    with pytest.raises(ValueError, match="seed must be an integer >= 0"):
+        seed_words(-1)
+
+
+@pytest.mark.parametrize("n, width", [(1, 2.65), (3, 2.65), (7, 4.25314)])
+def test_a_batch_is_the_per_trial_python_path_bit_for_bit(n, width):
+    scene = Scene(n=n, width=width)
+    trials = [0, 1, 2, 3, 2**32 + 5]
+    batch = run_trials(scene, 2**40 + 3, trials)
+    for row, k in enumerate(trials):
+        single = relax(scene, random_start(scene, trial_rng(2**40 + 3, k)))
+        assert np.array_equal(batch.positions[row], single.positions)
+        assert batch.steps[row] == single.steps and batch.converged[row] == single.converged
+        assert batch.max_force[row] == single.max_force
+
+
+def test_a_batch_longer_than_one_compiled_chunk_is_split_without_a_trace():
+    from mspackings.enumerate import _relax
+    scene = Scene(n=2, width=2.65)
+    t = _relax.DEPOSIT_CHUNK + 3
+    whole = run_trials(scene, 4, range(t), Deposition(max_steps=30))
+    tail = run_trials(scene, 4, range(t - 5, t), Deposition(max_steps=30))
+    assert np.array_equal(whole.positions[-5:], tail.positions)
+    assert np.array_equal(whole.steps[-5:], tail.steps)
