@@ -30,8 +30,12 @@ def jit_borrowing(function):
 
     An ordinary compiled function increfs and decrefs every array it is passed, two calls into
     numba's runtime per array per call. The integrator calls the force kernel once a step with
-    six arrays, and those calls cost about as much as the forces of a few disks (measured:
-    125 -> 90 ns a step at N = 3, 223 -> 171 ns at N = 7). Such a kernel only borrows its
-    arguments from the caller, which holds them; numba refuses to compile it if it allocates.
+    six arrays (two of them in the ``Params`` bundle), and those calls cost about as much as the
+    forces of a few disks: with the force, kick and floor-power kernels borrowing, a step at
+    N = 3 / 7 / 15 takes 0.52 / 0.71 / 0.87 of the time it took with reference counting (idle
+    2-core Xeon, same trajectories). Such a kernel only borrows its arguments from the caller,
+    which holds them; it must not allocate (numba refuses an allocation it makes itself, not one
+    in a helper it calls) and must not return an array (the caller would release a reference it
+    never took): it returns numbers or nothing.
     """
     return numba.njit(cache=CACHE, _nrt=False)(function)

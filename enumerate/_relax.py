@@ -254,6 +254,8 @@ def run_trials(scene: Scene, seed: int, trials, protocol: Deposition | None = No
     converged = np.zeros(t, dtype=bool)
     max_force = np.full(t, np.inf)
     steps = np.zeros(t, dtype=np.int64)
+    if t == 0:
+        return Trials(idx, positions, converged, max_force, steps)
     _, max_attempts = acceptance_rate(scene)
     dt = protocol.time_step or time_step(scene)
     deposit, words, newton_force = kernels_for(scene).deposit, seed_words(seed), _newton_force(

@@ -13,14 +13,14 @@ import pytest
 from mspackings.enumerate import Deposition, Scene, random_start, relax, run_trials, trial_rng
 from mspackings.enumerate._stream import next_double, seed_words, stream_for
 
-SEEDS = (0, 1, 2009, 2**32 - 1, 2**32, 2**40 + 5, 2**70 + 3, 2**130 + 11)
+SEEDS = (0, 1, 2009, 2**32 - 1, 2**32, 2**40 + 5, 2**70 + 3, 2**96 - 1, 2**100, 2**130 + 11)
 KEYS = (0, 1, 7, 12345, 2**32 - 1, 2**32 + 7, 2**62 + 1)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_stream_is_numpys_number_for_number(seed):
-    # seeds of one to five 32-bit words (the padding of short entropy to the pool size, and
-    # long entropy mixed in after the pool), keys of one and two words
+    # seeds of one to five 32-bit words (short entropy padded to the pool size of four words,
+    # exactly four, and longer entropy mixed in after the pool), keys of one and two words
     for key in KEYS:
         stream = np.zeros(4, dtype=np.uint64)
         stream_for(seed_words(seed), key, stream)
@@ -43,13 +43,18 @@ def test_seed_words_refuse_a_negative_seed():
         seed_words(-1)
 
 
+PROTOCOLS = {"default": Deposition(), "plain MD": Deposition(newton=False),
+             "dt 0.05": Deposition(time_step=0.05), "unconverged": Deposition(max_steps=50)}
+
+
 @pytest.mark.parametrize("n, width", [(1, 2.65), (3, 2.65), (7, 4.25314)])
-def test_a_batch_is_the_per_trial_python_path_bit_for_bit(n, width):
-    scene = Scene(n=n, width=width)
+@pytest.mark.parametrize("protocol", PROTOCOLS)
+def test_a_batch_is_the_per_trial_python_path_bit_for_bit(n, width, protocol):
+    scene, protocol = Scene(n=n, width=width), PROTOCOLS[protocol]
     trials = [0, 1, 2, 3, 2**32 + 5]
-    batch = run_trials(scene, 2**40 + 3, trials)
+    batch = run_trials(scene, 2**40 + 3, trials, protocol)
     for row, k in enumerate(trials):
-        single = relax(scene, random_start(scene, trial_rng(2**40 + 3, k)))
+        single = relax(scene, random_start(scene, trial_rng(2**40 + 3, k)), protocol)
         assert np.array_equal(batch.positions[row], single.positions)
         assert batch.steps[row] == single.steps and batch.converged[row] == single.converged
         assert batch.max_force[row] == single.max_force
@@ -61,5 +66,10 @@ def test_a_batch_longer_than_one_compiled_chunk_is_split_without_a_trace():
     t = _relax.DEPOSIT_CHUNK + 3
     whole = run_trials(scene, 4, range(t), Deposition(max_steps=30))
     tail = run_trials(scene, 4, range(t - 5, t), Deposition(max_steps=30))
-    assert np.array_equal(whole.positions[-5:], tail.positions)
-    assert np.array_equal(whole.steps[-5:], tail.steps)
+    for name in ("positions", "converged", "max_force", "steps"):
+        assert np.array_equal(getattr(whole, name)[-5:], getattr(tail, name)), name
+
+
+def test_an_empty_batch_is_empty():
+    out = run_trials(Scene(n=3, width=2.65), 0, [])
+    assert out.positions.shape == (0, 3, 2) and out.steps.size == 0
