@@ -9,11 +9,15 @@ reproducible batches of trials (:func:`run_trials`); the vibrated-bed protocol
 The model itself is public too, for the stability and graph layers (docs/model.md,
 *Interactions* and *Scene*): the pair and wall laws (:func:`pair_force`, :func:`wall_force`, ...),
 the kernels' parameter bundle :class:`Params` (``Scene.params``), the compiled kernels of a scene
-(:func:`kernels_for`), the boundary object :class:`Walls` (``Scene.cell``) with its registry
-:data:`BOUNDARIES`, and the project's compiler settings :func:`jit`.
+(:func:`kernels_for`), the boundary interface :class:`Boundary` with its registry
+:data:`BOUNDARIES`, :func:`register_boundary` and the compiled :func:`displacement` it
+dispatches, the model's boundary :class:`Walls`
+(``Scene.cell``), and the project's compiler settings :func:`jit`.
 """
 
-from ._boundary import BOUNDARIES, Walls
+from ._boundary import BOUNDARIES, Boundary, displacement
+from ._boundary import register as register_boundary
+from ._walls import Walls
 from ._jit import jit
 from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, kernels_for, zero_tolerance
 from ._model import (Params, pair_compliance, pair_energy, pair_force, pair_stiffness,
@@ -36,7 +40,8 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
-    "Params", "kernels_for", "jit", "Walls", "BOUNDARIES",
+    "Params", "kernels_for", "jit",
+    "Boundary", "Walls", "BOUNDARIES", "register_boundary", "displacement",
     "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",
     "wall_energy", "wall_force", "wall_stiffness", "wall_compliance",
     "Vertex", "Edge", "Trace", "DeadEnd", "Walk", "Walker", "walk", "trace_edge",

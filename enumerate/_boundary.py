@@ -1,76 +1,103 @@
-"""The cell's boundary as an object: the geometry every module asks instead of re-deriving it.
+"""Boundaries of the cell: the interface, the registry and the compiled geometry that dispatches.
 
-docs/model.md, section *Scene* (Cell). A boundary answers the geometric questions of the model:
-the displacement between two disks, the gaps from a disk to the walls, the mirror image and the
-images that identify one state, the trivial zero modes, and the numbers the scene derives from
-the cell (the fmax floor, the largest contact frequency). :data:`BOUNDARIES` maps the value of
-``Scene.boundary`` to its class; ``Scene.cell`` builds it. A new boundary (a periodic cell, say)
-is one new class here and one line in :data:`BOUNDARIES`, plus its compiled geometry in the
-kernels (see :func:`displacement` and :func:`wall_gaps`).
+docs/model.md, section *Scene* (Cell). A boundary answers every geometric question of the model,
+so no other module re-derives geometry: the displacement between two disks, the gaps from a disk
+to the walls and each wall's inward normal, the start box, the mirror image and the images that
+identify one state, the trivial zero modes, and the numbers the scene derives from the cell (the
+fmax floor, the largest contact frequency).
 
-The compiled functions at the bottom are what the numba kernels call: they take plain numbers
-(the width comes from :attr:`Walls.width`).
+A boundary is one module: a frozen dataclass subclassing :class:`Boundary` that answers the
+questions in NumPy, plus the same geometry compiled (plain numbers in and out), handed to
+:func:`register`. ``enumerate/_walls.py`` (walls at ``x = 0`` and ``x = width``, a floor) is the
+model's boundary and the example to copy; ``tests/test_boundaries.py`` adds a cell periodic in
+``x`` from one module and runs trials, the MS test and the network key on it.
+
+The kernels reach a boundary's compiled geometry through :func:`displacement`,
+:func:`wall_gaps`, :func:`wall_normals` and :func:`start_x`, which take the boundary's key
+(``Boundary.kernel_key``, an integer the kernels receive as a compile-time literal) and its
+numbers (``Params.cell``, a plain tuple of floats) first: numba picks the registered
+implementation from the key while it compiles, so each boundary gets its own machine code and
+the kernels name no boundary. The key is a hash of the boundary's name and the source of its
+compiled functions: editing them compiles anew instead of reusing a stale on-disk cache, and a
+cached signature holds only numbers, never a class of the boundary's module, so a process that
+never imports that module still reads the cache.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
+from numba import types
+from numba.core.errors import TypingError
+from numba.extending import overload
 
-from ._jit import jit
+__all__ = ["Boundary", "BOUNDARIES", "register", "displacement", "wall_gaps", "wall_normals",
+           "start_x"]
 
-__all__ = ["Walls", "BOUNDARIES", "displacement", "wall_gaps"]
+#: ``Scene.boundary`` value -> boundary class (filled by :func:`register`).
+BOUNDARIES: dict = {}
+#: ``Boundary.kernel_key`` -> the boundary's compiled geometry.
+_COMPILED: dict = {}
 
 
 @dataclass(frozen=True)
-class Walls:
-    """Walls at ``x = 0`` and ``x = width``, a floor at ``y = 0``, no ceiling, gravity along -y.
+class Boundary:
+    """What every boundary answers; a subclass is one module (see ``enumerate/_walls.py``).
 
-    Parameters
-    ----------
-    width : float
-        Cell width ``L / sigma_s``.
+    Class attributes a subclass sets: ``walls`` (wall names, in the order of
+    :meth:`wall_gaps` and of the kernels' wall index; names among ``"left"``, ``"right"``,
+    ``"bottom"``, which the network key colours), ``mirror_walls`` (where each wall goes under
+    the mirror image), ``zero_modes`` (trivial zero modes of the dynamical matrix, docs/model.md
+    *MS rule*), ``has_walls``, ``has_gravity`` and ``explorable`` (whether the hard-disk vertex
+    walk of ``_vertices.py`` handles it: it needs plane walls and plain pair differences).
     """
 
     width: float
 
-    #: Names of the walls in the order of :meth:`wall_gaps` (and of the kernels' wall index).
-    walls = ("left", "right", "bottom")
-    #: Where each wall goes under the mirror image: left <-> right, the floor stays.
-    mirror_walls = (1, 0, 2)
-    #: Trivial zero modes of the dynamical matrix: none, the walls and the floor pin both
-    #: translations (docs/model.md, *MS rule*).
+    walls = ()
+    mirror_walls = ()
     zero_modes = 0
     has_walls = True
     has_gravity = True
+    explorable = False
+    #: Set by :func:`register`: the integer the kernels specialise on.
+    kernel_key = None
 
     @classmethod
-    def from_scene(cls, scene) -> "Walls":
+    def from_scene(cls, scene) -> "Boundary":
         """The boundary of a scene (its width)."""
         return cls(float(scene.width))
 
-    # --- geometry ------------------------------------------------------------------------
-    def wall_planes(self) -> tuple:
-        """``(axis, sign, origin)`` of each wall: a centre's gap to it is ``sign x[axis] + origin``."""
-        return ((0, 1.0, 0.0), (0, -1.0, self.width), (1, 1.0, 0.0))
+    @property
+    def params(self) -> tuple:
+        """The boundary's numbers for the kernels (``Params.cell``): a plain tuple of floats,
+        here ``(width,)``."""
+        return (float(self.width),)
+
+    # --- what a subclass answers ------------------------------------------------------------
+    @classmethod
+    def min_width(cls, diameters) -> tuple:
+        """``(bound, words)``: the width must exceed ``bound`` for disks of these diameters;
+        ``words`` names the bound in the error message (here the largest diameter)."""
+        largest = float(np.max(diameters))
+        return largest, f"the largest diameter {largest:g}"
 
     def displacement(self, a, b) -> np.ndarray:
-        """Vector from disk centre(s) ``b`` to ``a`` (..., 2): the plain difference."""
-        return np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+        """Vector (..., 2) from disk centre(s) ``b`` to ``a``."""
+        raise NotImplementedError
 
     def wall_gaps(self, positions, floor: float = 0.0) -> np.ndarray:
-        """Distances (..., 3) from centres to the walls: left ``x``, right ``width - x``, floor
-        ``y - floor`` (the floor at height ``floor``)."""
-        pos = np.asarray(positions, dtype=np.float64)
-        return np.stack([pos[..., 0], self.width - pos[..., 0], pos[..., 1] - floor], axis=-1)
+        """Distances (..., len(walls)) from centres to the walls (the floor at ``floor``)."""
+        raise NotImplementedError
 
     def mirror(self, positions) -> np.ndarray:
-        """The mirror image ``x -> width - x`` (a new array, any shape (..., 2))."""
-        out = np.array(positions, dtype=np.float64)
-        out[..., 0] = self.width - out[..., 0]
-        return out
+        """The mirror image of a configuration (a new array, any shape (..., 2))."""
+        raise NotImplementedError
 
     def images(self, positions, mirror: bool) -> tuple:
         """The configurations that are one state with ``positions``: itself, and its mirror
@@ -79,16 +106,19 @@ class Walls:
         return (pos, self.mirror(pos)) if mirror else (pos,)
 
     def confine(self, positions, radius) -> np.ndarray:
-        """``positions`` (n, 2) moved into the cell: every disk of radius ``radius`` (n,)
-        inside the walls and above the floor (a new array)."""
-        out = np.array(positions, dtype=np.float64)
-        out[:, 0] = np.clip(out[:, 0], radius, self.width - radius)
-        out[:, 1] = np.maximum(out[:, 1], radius)
-        return out
+        """``positions`` (n, 2) moved into the cell, disks of radius ``radius`` (n,) (a new
+        array)."""
+        raise NotImplementedError
+
+    def trivial_modes(self, masses) -> np.ndarray:
+        """The boundary's trivial zero modes (2n, zero_modes) for disks of these masses, as
+        orthonormal columns in mass-weighted coordinates (``x_0, y_0, x_1, ...``); none by
+        default. The rattler rule discounts them (a translation moves every disk)."""
+        return np.zeros((2 * len(masses), 0))
 
     def folds(self, x: float) -> bool:
-        """Whether a point at ``x`` is to be replaced by its mirror image to lie at
-        ``x <= width / 2`` (docs/model.md, *Stiffness threshold*)."""
+        """Whether a point at ``x`` is to be replaced by its mirror image (docs/model.md,
+        *Stiffness threshold*)."""
         return x > 0.5 * self.width
 
     # --- numbers the scene derives from the cell -------------------------------------------
@@ -99,7 +129,7 @@ class Walls:
         contact (a small disk on a wall, ``4 eps_w / sigma_s^2``; a pair of small disks, 1) by
         that stiffness times the ulp.
         """
-        stiffness = max(4.0 * wall_energy, 1.0)
+        stiffness = max(4.0 * wall_energy, 1.0) if self.walls else 1.0
         return stiffness * float(np.spacing(float(max(self.width, height))))
 
     def max_frequency(self, diameters, wall_energy: float) -> float:
@@ -109,7 +139,8 @@ class Walls:
         d = np.unique(diameters)
         w2 = 0.0
         for a in d:
-            w2 = max(w2, 4.0 * wall_energy / a**2 / a**2)
+            if self.walls:
+                w2 = max(w2, 4.0 * wall_energy / a**2 / a**2)
             for b in d:
                 s = 0.5 * (a + b)
                 mu = a * a * b * b / (a * a + b * b)
@@ -117,18 +148,102 @@ class Walls:
         return math.sqrt(w2)
 
 
-#: ``Scene.boundary`` value -> boundary class.
-BOUNDARIES = {"walls": Walls}
+def register(name: str, boundary: type, *, displacement, wall_gaps, wall_normals,
+             start_x) -> type:
+    """Make ``boundary`` the value ``Scene(boundary=name)`` selects, with its compiled geometry.
+
+    Parameters
+    ----------
+    name : str
+        The ``Scene.boundary`` value.
+    boundary : type
+        A :class:`Boundary` subclass; its ``params`` is what the compiled functions receive as
+        ``cell``.
+    displacement, wall_gaps, wall_normals, start_x : numba dispatchers
+        ``displacement(cell, xi, yi, xj, yj) -> (dx, dy)`` from disk j to disk i;
+        ``wall_gaps(cell, x, y, floor_y) -> tuple`` of gaps in the order of ``walls``;
+        ``wall_normals(cell) -> tuple`` of ``(axis, sign, moves_with_floor)`` per wall, the
+        inward normal along which its force acts; ``start_x(cell, a, u) -> x`` a start
+        abscissa of a disk of radius ``a`` from a uniform ``u`` in [0, 1).
+
+    Returns
+    -------
+    type
+        ``boundary``, its ``kernel_key`` set (so that ``register`` reads as a statement at the
+        end of its module).
+    """
+    if not (isinstance(boundary, type) and issubclass(boundary, Boundary)):
+        raise TypeError(f"boundary must be a Boundary subclass, got {boundary!r}")
+    functions = (displacement, wall_gaps, wall_normals, start_x)
+    digest = hashlib.sha256(str(name).encode())
+    for function in functions:
+        digest.update(_source(function).encode())
+    key = int(digest.hexdigest()[:15], 16)  # < 2**60: an int64 literal
+    boundary.kernel_key = key
+    BOUNDARIES[str(name)] = boundary
+    _COMPILED[key] = SimpleNamespace(displacement=displacement, wall_gaps=wall_gaps,
+                                     wall_normals=wall_normals, start_x=start_x)
+    return boundary
 
 
-# --- the compiled geometry the kernels use (plain numbers in, plain numbers out) -----------
-@jit
-def displacement(xi, yi, xj, yj):
-    """Vector ``(dx, dy)`` from disk j to disk i in the walled cell: the plain difference."""
-    return xi - xj, yi - yj
+def _source(function) -> str:
+    """The source of a compiled function (its bytecode where the source is not to be had)."""
+    py_func = getattr(function, "py_func", function)
+    try:
+        return inspect.getsource(py_func)
+    except (OSError, TypeError):
+        code = py_func.__code__
+        return code.co_code.hex() + repr(code.co_consts)
 
 
-@jit
-def wall_gaps(x, y, width, floor_y):
-    """Distances from a centre to the left wall, the right wall and the floor (at ``floor_y``)."""
-    return x, width - x, y - floor_y
+def _compiled(geometry):
+    """The compiled geometry registered for a literal ``kernel_key``."""
+    if isinstance(geometry, types.IntegerLiteral) and geometry.literal_value in _COMPILED:
+        return _COMPILED[geometry.literal_value]
+    raise TypingError(f"geometry must be the literal kernel_key of a registered boundary, "
+                      f"got {geometry}")
+
+
+# --- the generic geometry the kernels call: compiled only, dispatched on the literal key -------
+def displacement(geometry, cell, xi, yi, xj, yj):
+    """Vector ``(dx, dy)`` from disk j to disk i in the cell; compiled code only."""
+    raise NotImplementedError("displacement is compiled only; use Scene.cell.displacement")
+
+
+def wall_gaps(geometry, cell, x, y, floor_y):
+    """Gaps from a centre to the cell's walls (the floor at ``floor_y``); compiled code only."""
+    raise NotImplementedError("wall_gaps is compiled only; use Scene.cell.wall_gaps")
+
+
+def wall_normals(geometry, cell):
+    """``(axis, sign, moves_with_floor)`` of each wall of :func:`wall_gaps`; compiled only."""
+    raise NotImplementedError("wall_normals is compiled only")
+
+
+def start_x(geometry, cell, a, u):
+    """Start abscissa of a disk of radius ``a`` from a uniform ``u``; compiled code only."""
+    raise NotImplementedError("start_x is compiled only")
+
+
+@overload(displacement)
+def _displacement(geometry, cell, xi, yi, xj, yj):
+    impl = _compiled(geometry).displacement
+    return lambda geometry, cell, xi, yi, xj, yj: impl(cell, xi, yi, xj, yj)
+
+
+@overload(wall_gaps)
+def _wall_gaps(geometry, cell, x, y, floor_y):
+    impl = _compiled(geometry).wall_gaps
+    return lambda geometry, cell, x, y, floor_y: impl(cell, x, y, floor_y)
+
+
+@overload(wall_normals)
+def _wall_normals(geometry, cell):
+    impl = _compiled(geometry).wall_normals
+    return lambda geometry, cell: impl(cell)
+
+
+@overload(start_x)
+def _start_x(geometry, cell, a, u):
+    impl = _compiled(geometry).start_x
+    return lambda geometry, cell, a, u: impl(cell, a, u)

@@ -1,14 +1,16 @@
 """Compiled kernels of the disk model: forces, energy, Hessian, Newton polish, damped dynamics.
 
-Pure functions over arrays. The scene's *structure* (walls, gravity, damping present or not) is
-passed as three booleans that :func:`kernels` freezes into compile-time literals: each structure
-gets its own machine code, and a kernel without walls carries no wall terms, while every numeric
-parameter travels at run time in one :class:`~._model.Params` bundle (``Scene.params``), so a
-sweep over gamma compiles nothing new. No fastmath and no parallel reductions: a trial is
-bit-identical wherever it runs.
+Pure functions over arrays. The scene's *structure* (its boundary's key ``geometry``, and
+whether walls, gravity and damping are present) is passed as an integer and three booleans that
+:func:`kernels` freezes into compile-time literals: each structure gets its own machine code,
+and a kernel without walls carries no wall terms, while every numeric parameter travels at run
+time in one :class:`~._model.Params` bundle (``Scene.params``), so a sweep over gamma compiles
+nothing new. No fastmath and no parallel reductions: a trial is bit-identical wherever it runs.
 
 Model (docs/model.md, *Interactions*): the pair and wall laws are those of :mod:`._model`, the
-geometry (displacements, wall gaps) that of :mod:`._boundary`; gravity -m_i g y; contact damping
+geometry (displacements, wall gaps and normals) the scene's boundary's, through the compiled
+dispatch of :mod:`._boundary` (the literal ``geometry`` key picks the boundary's compiled
+functions, ``p.cell`` holds its numbers); gravity -m_i g y; contact damping
 -b (v_ij . n) n and -b (v_i . n) n. Forces are accumulated disk by disk, each disk's pairs
 ``j > i`` first and its walls after them.
 """
@@ -21,7 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ._boundary import displacement, wall_gaps
+from ._boundary import displacement, wall_gaps, wall_normals
 from ._jit import jit, jit_borrowing
 from ._model import (pair_energy, pair_force, pair_stiffness, pair_stress, pair_touches,
                      wall_energy, wall_force, wall_stiffness)
@@ -35,13 +37,10 @@ ZERO_TOLERANCE_EPS = 1e3
 EPS = float(np.finfo(np.float64).eps)
 #: Steps between two energy checks of the integrator (blow-up detection).
 ENERGY_CHECK_EVERY = 1024
-#: Inward normal of each wall of :func:`._boundary.wall_gaps`: the axis and sign a wall force
-#: acts along (left +x, right -x, floor +y).
-WALL_AXIS = (0, 0, 1)
 
 
 @jit_borrowing
-def _forces(pos, vel, p, fc, ft, floor_y, floor_v, walls, gravity, damping):
+def _forces(pos, vel, p, fc, ft, floor_y, floor_v, geometry, walls, gravity, damping):
     """Conservative forces into ``fc``, conservative plus damping into ``ft``; max |fc|^2.
 
     The floor lies at ``y = floor_y`` and moves at ``floor_v`` (0 and 0 but for the vibrated
@@ -60,7 +59,7 @@ def _forces(pos, vel, p, fc, ft, floor_y, floor_v, walls, gravity, damping):
         ai = 0.5 * diam[i]
         for j in range(i + 1, n):
             s = ai + 0.5 * diam[j]
-            dx, dy = displacement(xi, yi, pos[j, 0], pos[j, 1])
+            dx, dy = displacement(geometry, p.cell, xi, yi, pos[j, 0], pos[j, 1])
             r2 = dx * dx + dy * dy
             if pair_touches(r2, s):
                 r = math.sqrt(r2)
@@ -78,19 +77,13 @@ def _forces(pos, vel, p, fc, ft, floor_y, floor_v, walls, gravity, damping):
                     ft[j, 0] += vn * nx
                     ft[j, 1] += vn * ny
         if walls:
-            left, right, floor = wall_gaps(xi, yi, p.width, floor_y)
-            if left < ai:
-                fc[i, 0] += wall_force(left, ai, p.eps_w)
-                if damping:
-                    ft[i, 0] -= b * vel[i, 0]
-            if right < ai:
-                fc[i, 0] -= wall_force(right, ai, p.eps_w)
-                if damping:
-                    ft[i, 0] -= b * vel[i, 0]
-            if floor < ai:
-                fc[i, 1] += wall_force(floor, ai, p.eps_w)
-                if damping:
-                    ft[i, 1] -= b * (vel[i, 1] - floor_v)
+            # sign * f is exact (sign is +1 or -1) and v - 0.0 is v: the walled cell's bits
+            for h, (axis, sign, moves) in zip(wall_gaps(geometry, p.cell, xi, yi, floor_y),
+                                              wall_normals(geometry, p.cell)):
+                if h < ai:
+                    fc[i, axis] += sign * wall_force(h, ai, p.eps_w)
+                    if damping:
+                        ft[i, axis] -= b * (vel[i, axis] - (floor_v if moves else 0.0))
     worst = 0.0
     for i in range(n):
         f2 = fc[i, 0] * fc[i, 0] + fc[i, 1] * fc[i, 1]
@@ -102,17 +95,17 @@ def _forces(pos, vel, p, fc, ft, floor_y, floor_v, walls, gravity, damping):
 
 
 @jit
-def _conservative_forces(pos, p, fc, walls, gravity, damping):
+def _conservative_forces(pos, p, fc, geometry, walls, gravity, damping):
     """Forces of springs, walls and gravity into ``fc``; returns max |fc|^2.
 
     Damping is left out (``damping=False``): it never enters ``fc``.
     """
     ft = np.empty_like(fc)
-    return _forces(pos, pos, p, fc, ft, 0.0, 0.0, walls, gravity, False)
+    return _forces(pos, pos, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, False)
 
 
 @jit
-def _potential_energy(pos, p, floor_y, walls, gravity, damping):
+def _potential_energy(pos, p, floor_y, geometry, walls, gravity, damping):
     """Energy of springs, walls and gravity (zero of gravity at y = 0; floor at ``floor_y``)."""
     diam = p.diam
     n = pos.shape[0]
@@ -125,19 +118,19 @@ def _potential_energy(pos, p, floor_y, walls, gravity, damping):
             e += p.mass[i] * p.g * yi
         for j in range(i + 1, n):
             s = ai + 0.5 * diam[j]
-            dx, dy = displacement(xi, yi, pos[j, 0], pos[j, 1])
+            dx, dy = displacement(geometry, p.cell, xi, yi, pos[j, 0], pos[j, 1])
             r2 = dx * dx + dy * dy
             if pair_touches(r2, s):
                 e += pair_energy(math.sqrt(r2), s)
         if walls:
-            for h in wall_gaps(xi, yi, p.width, floor_y):
+            for h in wall_gaps(geometry, p.cell, xi, yi, floor_y):
                 if h < ai:
                     e += wall_energy(h, ai, p.eps_w)
     return e
 
 
 @jit
-def _hessian(pos, p, min_force, keep, out, walls, gravity, damping):
+def _hessian(pos, p, min_force, keep, out, geometry, walls, gravity, damping):
     """Hessian (2n, 2n) of pair and wall energy over contacts whose force exceeds min_force.
 
     Contacts of disks with ``keep[i]`` False are left out (rattlers removed).
@@ -153,7 +146,7 @@ def _hessian(pos, p, min_force, keep, out, walls, gravity, damping):
             if not keep[j]:
                 continue
             s = ai + 0.5 * diam[j]
-            dx, dy = displacement(pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
+            dx, dy = displacement(geometry, p.cell, pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
             r2 = dx * dx + dy * dy
             if not pair_touches(r2, s):
                 continue
@@ -188,48 +181,52 @@ def _hessian(pos, p, min_force, keep, out, walls, gravity, damping):
             out[c + 1, a] -= kxy
         if walls:
             kw = wall_stiffness(ai, p.eps_w)
-            for h, axis in zip(wall_gaps(pos[i, 0], pos[i, 1], p.width, 0.0), WALL_AXIS):
+            for h, (axis, _, _) in zip(wall_gaps(geometry, p.cell, pos[i, 0], pos[i, 1], 0.0),
+                                       wall_normals(geometry, p.cell)):
                 if h < ai and wall_force(h, ai, p.eps_w) > min_force:
                     out[2 * i + axis, 2 * i + axis] += kw
 
 
 @jit
-def _overlaps(pos, p, pairs, wall, walls, gravity, damping):
-    """Geometric overlaps: pairs (n, n) and wall (n, 3) [left, right, floor] as booleans."""
+def _overlaps(pos, p, pairs, wall, geometry, walls, gravity, damping):
+    """Geometric overlaps: pairs (n, n) and wall (n, walls) as booleans (walls in the order of
+    the boundary's ``walls``)."""
     diam = p.diam
     n = pos.shape[0]
     for i in range(n):
         ai = 0.5 * diam[i]
         for j in range(i + 1, n):
             s = ai + 0.5 * diam[j]
-            dx, dy = displacement(pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
+            dx, dy = displacement(geometry, p.cell, pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
             pairs[i, j] = pair_touches(dx * dx + dy * dy, s)
         if walls:
-            gaps = wall_gaps(pos[i, 0], pos[i, 1], p.width, 0.0)
-            for w in range(3):
-                wall[i, w] = gaps[w] < ai
+            w = 0
+            for h in wall_gaps(geometry, p.cell, pos[i, 0], pos[i, 1], 0.0):
+                wall[i, w] = h < ai
+                w += 1
 
 
 @jit
-def _contact_list(pos, p, min_force, walls, gravity, damping):
+def _contact_list(pos, p, min_force, geometry, walls, gravity, damping):
     """Contacts whose normal force exceeds min_force.
 
-    Returns pairs (P, 2), their forces (P,), wall contacts (W, 2) as (disk, 0 left | 1 right |
-    2 bottom) and their forces (W,).
+    Returns pairs (P, 2), their forces (P,), wall contacts (W, 2) as (disk, wall index of the
+    boundary's ``walls``: 0 left, 1 right, 2 bottom in the walled cell) and their forces (W,).
     """
-    diam, width, eps_w = p.diam, p.width, p.eps_w
+    diam, eps_w = p.diam, p.eps_w
     n = pos.shape[0]
     pairs = np.empty((n * (n - 1) // 2, 2), dtype=np.int64)
     pair_f = np.empty(n * (n - 1) // 2)
-    wall = np.empty((3 * n, 2), dtype=np.int64)
-    wall_f = np.empty(3 * n)
+    n_walls = len(wall_normals(geometry, p.cell)) if walls else 0
+    wall = np.empty((n_walls * n, 2), dtype=np.int64)
+    wall_f = np.empty(n_walls * n)
     n_pairs = 0
     w = 0
     for i in range(n):
         ai = 0.5 * diam[i]
         for j in range(i + 1, n):
             s = ai + 0.5 * diam[j]
-            dx, dy = displacement(pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
+            dx, dy = displacement(geometry, p.cell, pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
             r2 = dx * dx + dy * dy
             if pair_touches(r2, s):
                 f = pair_force(math.sqrt(r2), s)
@@ -239,9 +236,9 @@ def _contact_list(pos, p, min_force, walls, gravity, damping):
                     pair_f[n_pairs] = f
                     n_pairs += 1
         if walls:
-            gaps = wall_gaps(pos[i, 0], pos[i, 1], width, 0.0)
-            for k in range(3):
-                h = gaps[k]
+            k = -1
+            for h in wall_gaps(geometry, p.cell, pos[i, 0], pos[i, 1], 0.0):
+                k += 1
                 if h < ai:
                     f = wall_force(h, ai, eps_w)
                     if f > min_force:
@@ -262,13 +259,13 @@ def zero_tolerance(gamma, lambda_max):
 
 
 @jit
-def _mass_weighted_hessian(pos, p, walls, gravity, damping):
+def _mass_weighted_hessian(pos, p, geometry, walls, gravity, damping):
     """D = M^(-1/2) H M^(-1/2) (2n, 2n) over all overlaps (the network Newton works on)."""
     mass = p.mass
     n = pos.shape[0]
     hess = np.empty((2 * n, 2 * n))
     keep = np.ones(n, dtype=np.bool_)
-    _hessian(pos, p, 0.0, keep, hess, walls, gravity, damping)
+    _hessian(pos, p, 0.0, keep, hess, geometry, walls, gravity, damping)
     for a in range(2 * n):
         for c in range(2 * n):
             hess[a, c] /= math.sqrt(mass[a // 2] * mass[c // 2])
@@ -276,7 +273,7 @@ def _mass_weighted_hessian(pos, p, walls, gravity, damping):
 
 
 @jit
-def _smallest_margin(pos, p, walls, gravity, damping):
+def _smallest_margin(pos, p, geometry, walls, gravity, damping):
     """Smallest |gap| or overlap over all pairs and walls: how far the network is from a change.
 
     A pair's gap is ``r - a_i - a_j`` (in that order of rounding), a wall's ``h - a_i``.
@@ -287,17 +284,17 @@ def _smallest_margin(pos, p, walls, gravity, damping):
     for i in range(n):
         ai = 0.5 * diam[i]
         for j in range(i + 1, n):
-            dx, dy = displacement(pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
+            dx, dy = displacement(geometry, p.cell, pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
             r = math.sqrt(dx ** 2 + dy ** 2)
             margin = min(margin, abs(r - ai - 0.5 * diam[j]))
         if walls:
-            left, right, floor = wall_gaps(pos[i, 0], pos[i, 1], p.width, 0.0)
-            margin = min(margin, abs(left - ai), abs(right - ai), abs(floor - ai))
+            for h in wall_gaps(geometry, p.cell, pos[i, 0], pos[i, 1], 0.0):
+                margin = min(margin, abs(h - ai))
     return margin
 
 
 @jit
-def _settles_at(pos, vel, target, p, time_left, walls, gravity, damping):
+def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, damping):
     """Whether damped dynamics from (pos, vel) must end at ``target`` (Newton's balanced point).
 
     Not at a saddle (an eigenvalue of D below minus the zero tolerance): there is no basin.
@@ -316,7 +313,7 @@ def _settles_at(pos, vel, target, p, time_left, walls, gravity, damping):
     """
     mass = p.mass
     n = pos.shape[0]
-    lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, p, walls, gravity, damping))
+    lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, p, geometry, walls, gravity, damping))
     lam0 = zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1])))
     if lam[0] < -lam0:
         return False  # a saddle: no basin to settle in
@@ -339,11 +336,11 @@ def _settles_at(pos, vel, target, p, time_left, walls, gravity, damping):
     reach = math.sqrt(2.0 * drift2 / m_min) * time_left
     if energy > 0.0:
         reach += 2.0 * math.sqrt(energy / (lowest * m_min))
-    return 2.0 * reach < _smallest_margin(target, p, walls, gravity, damping)
+    return 2.0 * reach < _smallest_margin(target, p, geometry, walls, gravity, damping)
 
 
 @jit
-def _newton(pos, p, max_iter, minimum_only, walls, gravity, damping):
+def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
     """Newton's method on the current contact network; True and ``pos`` updated on success.
 
     Success means every net force is below ``p.fmax`` while the set of overlapping pairs and
@@ -360,28 +357,30 @@ def _newton(pos, p, max_iter, minimum_only, walls, gravity, damping):
     fc = np.empty((n, 2))
     hess = np.empty((2 * n, 2 * n))
     pairs0 = np.zeros((n, n), dtype=np.bool_)
-    wall0 = np.zeros((n, 3), dtype=np.bool_)
+    n_walls = len(wall_normals(geometry, p.cell))
+    wall0 = np.zeros((n, n_walls), dtype=np.bool_)
     pairs = np.zeros((n, n), dtype=np.bool_)
-    wall = np.zeros((n, 3), dtype=np.bool_)
+    wall = np.zeros((n, n_walls), dtype=np.bool_)
     keep = np.ones(n, dtype=np.bool_)
     fmax = p.fmax
-    _overlaps(x, p, pairs0, wall0, walls, gravity, damping)
+    _overlaps(x, p, pairs0, wall0, geometry, walls, gravity, damping)
     for _ in range(max_iter):
-        _hessian(x, p, 0.0, keep, hess, walls, gravity, damping)
-        _conservative_forces(x, p, fc, walls, gravity, damping)
+        _hessian(x, p, 0.0, keep, hess, geometry, walls, gravity, damping)
+        _conservative_forces(x, p, fc, geometry, walls, gravity, damping)
         step = np.linalg.lstsq(hess, fc.reshape(2 * n), -1.0)[0]
         if not np.all(np.isfinite(step)) or np.max(np.abs(step)) > 0.05:
             return False
         for i in range(n):
             x[i, 0] += step[2 * i]
             x[i, 1] += step[2 * i + 1]
-        _overlaps(x, p, pairs, wall, walls, gravity, damping)
+        _overlaps(x, p, pairs, wall, geometry, walls, gravity, damping)
         if np.any(pairs != pairs0) or np.any(wall != wall0):
             return False
-        worst = _conservative_forces(x, p, fc, walls, gravity, damping)
+        worst = _conservative_forces(x, p, fc, geometry, walls, gravity, damping)
         if worst < fmax * fmax:
             if minimum_only:
-                lam = np.linalg.eigvalsh(_mass_weighted_hessian(x, p, walls, gravity, damping))
+                hess = _mass_weighted_hessian(x, p, geometry, walls, gravity, damping)
+                lam = np.linalg.eigvalsh(hess)
                 if lam[0] < -zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1]))):
                     return False
             pos[:, :] = x
@@ -410,9 +409,9 @@ def _kick(vel, ft, inv_m, dt):
 
 
 @jit
-def _mechanical_energy(pos, vel, p, floor_y, walls, gravity, damping):
+def _mechanical_energy(pos, vel, p, floor_y, geometry, walls, gravity, damping):
     """Potential plus kinetic energy (floor at ``floor_y``)."""
-    e = _potential_energy(pos, p, floor_y, walls, gravity, damping)
+    e = _potential_energy(pos, p, floor_y, geometry, walls, gravity, damping)
     for i in range(pos.shape[0]):
         e += 0.5 * p.mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2)
     return e
@@ -420,7 +419,7 @@ def _mechanical_energy(pos, vel, p, floor_y, walls, gravity, damping):
 
 @jit
 def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_every, newton_iter,
-               walls, gravity, damping):
+               geometry, walls, gravity, damping):
     """Damped velocity Verlet from (pos, vel) until every conservative force is below p.fmax.
 
     ``pos`` and ``vel`` are updated in place. Once the largest force is below
@@ -437,28 +436,28 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_ev
     ft = np.empty((n, 2))
     inv_m = 1.0 / p.mass
     fmax = p.fmax
-    worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, walls, gravity, damping)
+    worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, damping)
     if worst < fmax * fmax:
         return CONVERGED, 0, worst
     last_try = -newton_every
     for step in range(1, max_steps + 1):
         _kick_drift(pos, vel, ft, inv_m, dt)
-        worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, walls, gravity, damping)
+        worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, damping)
         _kick(vel, ft, inv_m, dt)
         if worst < fmax * fmax:
             return CONVERGED, step, worst
         if worst < newton_force * newton_force and step - last_try >= newton_every:
             last_try = step
             trial = pos.copy()
-            if _newton(trial, p, newton_iter, False, walls, gravity, damping) and \
+            if _newton(trial, p, newton_iter, False, geometry, walls, gravity, damping) and \
                     _settles_at(pos, vel, trial, p, (max_steps - step) * dt,
-                                walls, gravity, damping):
+                                geometry, walls, gravity, damping):
                 pos[:, :] = trial
                 vel[:, :] = 0.0
-                worst = _conservative_forces(pos, p, fc, walls, gravity, damping)
+                worst = _conservative_forces(pos, p, fc, geometry, walls, gravity, damping)
                 return CONVERGED, step, worst
         if step % ENERGY_CHECK_EVERY == 0:
-            e = _mechanical_energy(pos, vel, p, 0.0, walls, gravity, damping)
+            e = _mechanical_energy(pos, vel, p, 0.0, geometry, walls, gravity, damping)
             if not e <= energy_limit:
                 return BLOWUP, step, worst
     return BUDGET, max_steps, worst
@@ -467,7 +466,7 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_ev
 @jit
 def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
              newton_every, newton_iter, positions, converged, max_force, steps,
-             walls, gravity, damping):
+             geometry, walls, gravity, damping):
     """Deposition trials ``trials`` of a campaign in one call: start, dynamics, result rows.
 
     Trial k draws its start from the stream of (seed, k) (:func:`._stream.stream_for`, the
@@ -483,13 +482,13 @@ def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_
     vel = np.empty((n, 2))
     for row in range(trials.shape[0]):
         stream_for(seed_words, trials[row], stream)
-        if _sample(stream, p.diam, p.width, height, max_attempts, pos) < 0:
+        if _sample(stream, p.diam, geometry, p.cell, height, max_attempts, pos) < 0:
             continue
         vel[:, :] = 0.0
-        e0 = _potential_energy(pos, p, 0.0, walls, gravity, damping)
+        e0 = _potential_energy(pos, p, 0.0, geometry, walls, gravity, damping)
         energy_limit = e0 + 0.5 * abs(e0) + 1e-9
         status, k, worst = _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force,
-                                      newton_every, newton_iter, walls, gravity, damping)
+                                      newton_every, newton_iter, geometry, walls, gravity, damping)
         steps[row] = k
         if status == BLOWUP:
             return row
@@ -500,7 +499,7 @@ def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_
 
 
 @jit
-def _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, walls, gravity, damping):
+def _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, geometry, walls, gravity, damping):
     """Velocity Verlet for ``n_steps`` with the floor at ``y_f(t) = A (sin(w t + p) - sin p)``.
 
     ``pos`` and ``vel`` are updated in place (the floor starts at y = 0; with A = 0 it stays
@@ -516,8 +515,8 @@ def _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, walls, gravity, 
     s0 = math.sin(phase)
     yf = 0.0
     vf = amplitude * omega * math.cos(phase)
-    _forces(pos, vel, p, fc, ft, yf, vf, walls, gravity, damping)
-    power_before = _floor_power(pos, vel, p, yf, vf, walls, damping)
+    _forces(pos, vel, p, fc, ft, yf, vf, geometry, walls, gravity, damping)
+    power_before = _floor_power(pos, vel, p, yf, vf, geometry, walls, damping)
     work = 0.0
     for step in range(1, n_steps + 1):
         # the floor where it is at the end of the step (it does not depend on the disks)
@@ -526,88 +525,92 @@ def _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, walls, gravity, 
         vf = amplitude * omega * math.cos(omega * t + phase)
         _kick_drift(pos, vel, ft, inv_m, dt)
         # the damping force uses the half-step velocities; the closing half kick is explicit
-        _forces(pos, vel, p, fc, ft, yf, vf, walls, gravity, damping)
+        _forces(pos, vel, p, fc, ft, yf, vf, geometry, walls, gravity, damping)
         _kick(vel, ft, inv_m, dt)
-        power = _floor_power(pos, vel, p, yf, vf, walls, damping)
+        power = _floor_power(pos, vel, p, yf, vf, geometry, walls, damping)
         work += half * (power_before + power)
         power_before = power
         if not math.isfinite(pos[0, 1]):
             break
-    return work, _mechanical_energy(pos, vel, p, yf, walls, gravity, damping)
+    return work, _mechanical_energy(pos, vel, p, yf, geometry, walls, gravity, damping)
 
 
 @jit_borrowing
-def _floor_power(pos, vel, p, floor_y, floor_v, walls, damping):
+def _floor_power(pos, vel, p, floor_y, floor_v, geometry, walls, damping):
     """Power the floor (spring and contact damping) delivers to the disks: sum F_i,y v_floor."""
     power = 0.0
     if not walls:
         return power
     for i in range(pos.shape[0]):
         ai = 0.5 * p.diam[i]
-        h = wall_gaps(pos[i, 0], pos[i, 1], p.width, floor_y)[2]
-        if h < ai:
-            f = wall_force(h, ai, p.eps_w)
-            if damping:
-                f -= p.b * (vel[i, 1] - floor_v)
-            power += f * floor_v
+        gaps = wall_gaps(geometry, p.cell, pos[i, 0], pos[i, 1], floor_y)
+        for h, (axis, sign, moves) in zip(gaps, wall_normals(geometry, p.cell)):
+            if moves and h < ai:
+                f = sign * wall_force(h, ai, p.eps_w)
+                if damping:
+                    f -= p.b * (vel[i, axis] - floor_v)
+                power += f * floor_v
     return power
 
 
 # --- entry points: one set per structure, the flags frozen in as compile-time constants ----
 @functools.cache
-def kernels(walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
-    """The kernels of one scene structure (compiled lazily on first call, cached on disk).
+def kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
+    """The kernels of one boundary and scene structure (compiled lazily, cached on disk).
 
-    The flags are closure constants, so the implementations are compiled with them as literals
-    and their dead branches removed; the closures hold nothing else, which keeps the on-disk
-    cache valid across processes.
+    ``geometry`` is the boundary's key (``Scene.cell.kernel_key``, :func:`._boundary.register`),
+    the flags say whether walls, gravity and damping are present. All four are closure
+    constants, so the implementations are compiled with them as literals: the boundary's
+    compiled geometry is chosen by the key and dead branches are removed. The closures hold
+    nothing else, and a signature holds no class of the boundary's module, so the on-disk cache
+    stays valid across processes, with or without that module.
     """
-    W, G, D = bool(walls), bool(gravity), bool(damping)
+    K, W, G, D = int(geometry), bool(walls), bool(gravity), bool(damping)
 
     @jit
     def forces(pos, vel, p, fc, ft):
-        return _forces(pos, vel, p, fc, ft, 0.0, 0.0, W, G, D)
+        return _forces(pos, vel, p, fc, ft, 0.0, 0.0, K, W, G, D)
 
     @jit
     def conservative_forces(pos, p, fc):
-        return _conservative_forces(pos, p, fc, W, G, D)
+        return _conservative_forces(pos, p, fc, K, W, G, D)
 
     @jit
     def potential_energy(pos, p):
-        return _potential_energy(pos, p, 0.0, W, G, D)
+        return _potential_energy(pos, p, 0.0, K, W, G, D)
 
     @jit
     def hessian(pos, p, min_force, keep, out):
-        return _hessian(pos, p, min_force, keep, out, W, G, D)
+        return _hessian(pos, p, min_force, keep, out, K, W, G, D)
 
     @jit
     def overlaps(pos, p, pairs, wall):
-        return _overlaps(pos, p, pairs, wall, W, G, D)
+        return _overlaps(pos, p, pairs, wall, K, W, G, D)
 
     @jit
     def contact_list(pos, p, min_force):
-        return _contact_list(pos, p, min_force, W, G, D)
+        return _contact_list(pos, p, min_force, K, W, G, D)
 
     @jit
     def newton(pos, p, max_iter):
-        return _newton(pos, p, max_iter, True, W, G, D)
+        return _newton(pos, p, max_iter, True, K, W, G, D)
 
     @jit
     def integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_every,
                   newton_iter):
         return _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_every,
-                          newton_iter, W, G, D)
+                          newton_iter, K, W, G, D)
 
     @jit
     def deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
                 newton_every, newton_iter, positions, converged, max_force, steps):
         return _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps,
                         newton_force, newton_every, newton_iter, positions, converged,
-                        max_force, steps, W, G, D)
+                        max_force, steps, K, W, G, D)
 
     @jit
     def vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase):
-        return _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, W, G, D)
+        return _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, K, W, G, D)
 
     return SimpleNamespace(forces=forces, vibrate=vibrate, conservative_forces=conservative_forces,
                            potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
@@ -635,4 +638,4 @@ def kernels_for(scene) -> SimpleNamespace:
         vel, p, dt, n_steps, amplitude, omega, phase)``, where ``p`` is the scene's
         :class:`~._model.Params` (``scene.params``).
     """
-    return kernels(scene.has_walls, scene.has_gravity, scene.damping > 0.0)
+    return kernels(scene.cell.kernel_key, scene.has_walls, scene.has_gravity, scene.damping > 0.0)

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._boundary import BOUNDARIES, Walls
+from ._boundary import BOUNDARIES
+from ._walls import Walls
 from ._model import Params
 
 __all__ = ["Scene", "fmax_floor", "START_COVERAGE"]
@@ -18,7 +19,6 @@ __all__ = ["Scene", "fmax_floor", "START_COVERAGE"]
 #: Area fraction of the start box that the disks may cover before the default height grows.
 START_COVERAGE = 0.40
 
-_BOUNDARIES = tuple(BOUNDARIES)
 _MASS_RULES = ("area",)
 
 
@@ -92,8 +92,9 @@ class Scene:
         ``"area"``: ``m_i = (sigma_i / sigma_s)**2`` (disks of equal thickness and material).
     boundary : str
         ``"walls"``: walls at ``x = 0`` and ``x = width``, a floor, gravity. The name selects the
-        boundary class of :data:`._boundary.BOUNDARIES` (:attr:`cell`); kernels specialise on
-        :attr:`has_walls` and :attr:`has_gravity`.
+        boundary class registered in :data:`._boundary.BOUNDARIES` (:attr:`cell`); kernels
+        specialise on :attr:`has_walls`, :attr:`has_gravity` and the boundary's own compiled
+        geometry.
     """
 
     n: int
@@ -113,15 +114,16 @@ class Scene:
             raise ValueError(f"n must be an integer >= 1, got {n!r}")
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         set_("n", int(n))
-        if self.boundary not in _BOUNDARIES:
-            raise ValueError(f"boundary must be one of {_BOUNDARIES}, got {self.boundary!r}")
+        if self.boundary not in BOUNDARIES:
+            raise ValueError(f"boundary must be one of {tuple(BOUNDARIES)}, got {self.boundary!r}")
         if self.mass_rule not in _MASS_RULES:
             raise ValueError(f"mass_rule must be one of {_MASS_RULES}, got {self.mass_rule!r}")
         ratio = _check_real("ratio", self.ratio, 1.0, text="a finite number >= 1", low_open=False)
         set_("ratio", ratio)
         largest = float(self.diameters.max())
-        set_("width", _check_real(
-            "width", self.width, largest, text=f"a finite number > the largest diameter {largest:g}"))
+        narrowest, words = BOUNDARIES[self.boundary].min_width(self.diameters)
+        set_("width", _check_real("width", self.width, narrowest,
+                                  text=f"a finite number > {words}"))
         set_("gamma", _check_real("gamma", self.gamma, 0.0, 1.0, text="in (0, 1]"))
         set_("wall_energy", _check_real("wall_energy", self.wall_energy, 0.0, text="a finite number > 0"))
         set_("damping", _check_real("damping", self.damping, 0.0, low_open=False,
@@ -144,16 +146,16 @@ class Scene:
     # --- structure -------------------------------------------------------------------------
     @functools.cached_property
     def cell(self):
-        """The boundary object of :attr:`boundary` (e.g. :class:`~._boundary.Walls`): the
+        """The boundary object of :attr:`boundary` (e.g. :class:`~._walls.Walls`): the
         geometry (displacements, wall gaps, mirror images) every module asks."""
         return BOUNDARIES[self.boundary].from_scene(self)
 
     @functools.cached_property
     def params(self) -> Params:
-        """The kernels' numbers in one bundle: diameters, masses, width, gravity, wall energy,
-        damping and fmax (docs/model.md, *Interactions*)."""
-        return Params(self.diameters, self.masses, self.width, self.gravity, self.wall_energy,
-                      self.damping, self.fmax)
+        """The kernels' numbers in one bundle: diameters, masses, the boundary's numbers,
+        gravity, wall energy, damping and fmax (docs/model.md, *Interactions*)."""
+        return Params(self.diameters, self.masses, self.cell.params, self.gravity,
+                      self.wall_energy, self.damping, self.fmax)
 
     @property
     def has_walls(self) -> bool:

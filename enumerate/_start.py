@@ -9,6 +9,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
+from ._boundary import displacement, start_x
 from ._jit import jit
 from ._stream import next_double
 
@@ -44,19 +45,21 @@ def _uniform(source):
 
 
 @jit
-def _draw(rng, diam, width, height, out):
+def _draw(rng, diam, geometry, cell, height, out):
     """One attempt: place all disks independently; True if no two overlap (early exit).
 
-    ``rng`` is a numpy Generator or a compiled stream (:func:`uniform`)."""
+    ``rng`` is a numpy Generator or a compiled stream (:func:`uniform`); ``geometry`` and
+    ``cell`` are the boundary's key and numbers (``Scene.cell.kernel_key``, ``Params.cell``),
+    which place a centre across the cell (:func:`._boundary.start_x`) and measure the
+    displacement between two."""
     n = diam.shape[0]
     for i in range(n):
         a = 0.5 * diam[i]
-        x = a + (width - 2.0 * a) * uniform(rng)
+        x = start_x(geometry, cell, a, uniform(rng))
         y = a + (height - 2.0 * a) * uniform(rng)
         for j in range(i):
             s = a + 0.5 * diam[j]
-            dx = x - out[j, 0]
-            dy = y - out[j, 1]
+            dx, dy = displacement(geometry, cell, x, y, out[j, 0], out[j, 1])
             if dx * dx + dy * dy < s * s:
                 return False
         out[i, 0] = x
@@ -65,22 +68,42 @@ def _draw(rng, diam, width, height, out):
 
 
 @jit
-def _sample(rng, diam, width, height, max_attempts, out):
-    """Draw until an attempt succeeds; returns the attempts used, or -1 past max_attempts."""
+def _sample(rng, diam, geometry, cell, height, max_attempts, out):
+    """Draw until an attempt succeeds; returns the attempts used, or -1 past max_attempts.
+
+    ``geometry`` must arrive as a compile-time literal: from the batch kernel, or from Python
+    through :func:`_samplers`."""
     for k in range(1, max_attempts + 1):
-        if _draw(rng, diam, width, height, out):
+        if _draw(rng, diam, geometry, cell, height, out):
             return k
     return -1
 
 
 @jit
-def _count(rng, diam, width, height, draws):
+def _count(rng, diam, geometry, cell, height, draws):
     out = np.empty((diam.shape[0], 2))
     accepted = 0
     for _ in range(draws):
-        if _draw(rng, diam, width, height, out):
+        if _draw(rng, diam, geometry, cell, height, out):
             accepted += 1
     return accepted
+
+
+@functools.cache
+def _samplers(geometry: int):
+    """:func:`_sample` and :func:`_count` for Python callers, with the boundary's key frozen in
+    as a compile-time literal (as the kernels' closures do; see :func:`._kernels.kernels`)."""
+    key = int(geometry)
+
+    @jit
+    def sample(rng, diam, cell, height, max_attempts, out):
+        return _sample(rng, diam, key, cell, height, max_attempts, out)
+
+    @jit
+    def count(rng, diam, cell, height, draws):
+        return _count(rng, diam, key, cell, height, draws)
+
+    return sample, count
 
 
 def trial_rng(seed: int, *key: int) -> np.random.Generator:
@@ -89,12 +112,12 @@ def trial_rng(seed: int, *key: int) -> np.random.Generator:
 
 
 @functools.lru_cache(maxsize=256)
-def _pilot(diam_key: tuple, width: float, height: float) -> tuple[int, int]:
+def _pilot(diam_key: tuple, geometry: int, cell: tuple, height: float) -> tuple[int, int]:
     diam = np.array(diam_key)
     rng = trial_rng(PILOT_SEED)
     accepted = draws = 0
     while draws < PILOT_MAX_DRAWS and accepted < PILOT_TARGET_ACCEPTED:
-        accepted += _count(rng, diam, width, height, PILOT_CHUNK)
+        accepted += _samplers(geometry)[1](rng, diam, cell, height, PILOT_CHUNK)
         draws += PILOT_CHUNK
         if draws >= 2_000_000 and accepted == 0:
             break  # already below 1.5e-6 at 95 %; no need to go on
@@ -115,7 +138,8 @@ def acceptance_rate(scene) -> tuple[float, int]:
     max_attempts : int
         The cap on attempts for one start (``CAP_MULTIPLE`` over a lower bound on the rate).
     """
-    accepted, draws = _pilot(tuple(scene.diameters), scene.width, scene.height)
+    accepted, draws = _pilot(tuple(scene.diameters), scene.cell.kernel_key, scene.cell.params,
+                             scene.height)
     rate = accepted / draws
     if rate < MIN_ACCEPTANCE:
         raise StartError(
@@ -131,7 +155,7 @@ def _workable_height(scene) -> float:
     diam = tuple(scene.diameters)
     for _ in range(60):
         height *= 1.25
-        accepted, draws = _pilot(diam, scene.width, height)
+        accepted, draws = _pilot(diam, scene.cell.kernel_key, scene.cell.params, height)
         if accepted / draws >= 1e-3:
             break
     return height
@@ -140,7 +164,8 @@ def _workable_height(scene) -> float:
 def random_start(scene, rng: np.random.Generator) -> np.ndarray | None:
     """A start drawn uniformly over non-overlapping configurations in the start box.
 
-    Every disk's centre lies in ``[d_i/2, width - d_i/2] x [d_i/2, height - d_i/2]``. Whole
+    Every disk's centre lies across the cell as its boundary places it (in the walled cell
+    ``[d_i/2, width - d_i/2]``) and in ``[d_i/2, height - d_i/2]`` upwards. Whole
     configurations are drawn and rejected on any overlap (an attempt is abandoned at its first
     overlap, which draws fewer numbers but accepts exactly the same configurations), so the
     result is uniform over non-overlapping configurations, unlike re-drawing one disk.
@@ -164,5 +189,6 @@ def random_start(scene, rng: np.random.Generator) -> np.ndarray | None:
     """
     _, cap = acceptance_rate(scene)
     out = np.empty((scene.n, 2))
-    used = _sample(rng, scene.diameters, scene.width, scene.height, cap, out)
+    sample = _samplers(scene.cell.kernel_key)[0]
+    used = sample(rng, scene.diameters, scene.cell.params, scene.height, cap, out)
     return out if used > 0 else None

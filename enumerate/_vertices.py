@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._boundary import BOUNDARIES
 from ._jit import jit
 from ._scene import Scene
 
@@ -141,6 +142,10 @@ class _Geometry:
 
 @functools.lru_cache(maxsize=64)
 def _geometry(scene, ceiling):
+    if not scene.cell.explorable:
+        raise ValueError(f"boundary: the hard-disk vertex walk needs plane walls and plain pair "
+                         f"differences; {scene.boundary!r} is not explorable (valid: "
+                         f"{tuple(k for k, c in BOUNDARIES.items() if c.explorable)})")
     return _Geometry(scene, default_ceiling(scene) if ceiling is None else ceiling)
 
 

@@ -114,7 +114,8 @@ def _key(sizes: list[int], edges) -> str:
     return f"{key_algorithm()}:{text}:{pynauty.certificate(graph).hex()}"
 
 
-def contacts_key(species, rattlers, pairs, walls, mirror: bool = True) -> str:
+def contacts_key(species, rattlers, pairs, walls, mirror: bool = True,
+                 wall_names: tuple = ("left", "right", "bottom")) -> str:
     """:func:`canonical_key` of a contact network given as contact lists, without NetworkX.
 
     The fast path for campaigns; equal to ``canonical_key(contact_network(...))``.
@@ -128,9 +129,12 @@ def contacts_key(species, rattlers, pairs, walls, mirror: bool = True) -> str:
     pairs : array_like of int
         (P, 2) contacts between disks.
     walls : array_like of int
-        (W, 2) rows (disk, wall) with wall 0 left, 1 right, 2 bottom.
+        (W, 2) rows (disk, wall), the wall an index into ``wall_names``.
     mirror : bool
         Left and right walls share one colour.
+    wall_names : tuple of str
+        The boundary's wall names (``Scene.cell.walls``), among "left", "right" and "bottom":
+        the walled cell's by default.
     """
     # plain lists: for a dozen disks they beat NumPy's per-call overhead
     species = [int(x) for x in species]
@@ -138,11 +142,12 @@ def contacts_key(species, rattlers, pairs, walls, mirror: bool = True) -> str:
     small = [i for i, x in enumerate(species) if keep[i] and x == 0]
     large = [i for i, x in enumerate(species) if keep[i] and x == 1]
     vertex = {i: k for k, i in enumerate(small + large)}
-    walls = [(i, w) for i, w in np.asarray(walls, dtype=np.int64).reshape(-1, 2).tolist() if keep[i]]
+    rows = np.asarray(walls, dtype=np.int64).reshape(-1, 2).tolist()
+    walls = [(i, wall_names[w]) for i, w in rows if keep[i]]
     touched = {w for _, w in walls}
-    side = [w for w in ((0, 1) if mirror else (0,)) if w in touched]
-    right = [1] if not mirror and 1 in touched else []
-    bottom = [2] if 2 in touched else []
+    side = [w for w in (("left", "right") if mirror else ("left",)) if w in touched]
+    right = ["right"] if not mirror and "right" in touched else []
+    bottom = ["bottom"] if "bottom" in touched else []
     base = len(vertex)
     wall_vertex = {w: base + k for k, w in enumerate(side + right + bottom)}
     edges = [(vertex[i], vertex[j]) for i, j in np.asarray(pairs, dtype=np.int64).reshape(-1, 2).tolist()

@@ -31,7 +31,7 @@ def _cost(scene, a, b, ra, rb):
     """Squared distances between non-rattlers of ``a`` and ``b`` (inf across species)."""
     species = scene.species
     sa, sb = species[~ra], species[~rb]
-    cost = ((a[~ra][:, None, :] - b[~rb][None, :, :]) ** 2).sum(axis=2)
+    cost = (scene.cell.displacement(a[~ra][:, None, :], b[~rb][None, :, :]) ** 2).sum(axis=2)
     cost[sa[:, None] != sb[None, :]] = np.inf
     return cost, sa, sb
 
@@ -57,8 +57,9 @@ def _squared_min(scene, a, b, ra, rb, mirror: bool) -> float:
     species = scene.species
     best, pending = math.inf, []
     images = scene.cell.images(b, mirror)
+    nearest = row_minimum(scene.cell.kernel_key)
     for m, image in enumerate(images):
-        low, distinct = row_minimum(a, image, ra, rb, species)
+        low, distinct = nearest(scene.cell.params, a, image, ra, rb, species)
         if distinct:
             best = min(best, low)
         else:

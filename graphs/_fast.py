@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from mspackings.enumerate import jit
+from mspackings.enumerate import displacement, jit
 
 
 @jit
-def row_minimum(a, b, ra, rb, species):
+def _row_minimum(geometry, cell, a, b, ra, rb, species):
     """Sum over non-rattlers of ``a`` of the squared distance to the nearest same-species
     non-rattler of ``b`` (an image of a packing: the caller mirrors it, see
-    ``Walls.images``), and whether those nearest disks are all distinct.
+    ``Boundary.images``), and whether those nearest disks are all distinct; distances are
+    the boundary's (``geometry`` and ``cell`` are ``Scene.cell.kernel_key`` and
+    ``Scene.cell.params``; the key must be a compile-time literal: see :func:`row_minimum`).
 
     The sum bounds every assignment from below; when the nearest disks are distinct it is the
     optimal assignment itself.
@@ -28,8 +32,7 @@ def row_minimum(a, b, ra, rb, species):
         for j in range(n):
             if rb[j] or species[j] != species[i]:
                 continue
-            dx = a[i, 0] - b[j, 0]
-            dy = a[i, 1] - b[j, 1]
+            dx, dy = displacement(geometry, cell, a[i, 0], a[i, 1], b[j, 0], b[j, 1])
             d2 = dx * dx + dy * dy
             if d2 < best:
                 best = d2
@@ -41,3 +44,16 @@ def row_minimum(a, b, ra, rb, species):
         used[arg] = True
         total += best
     return total, distinct
+
+
+@functools.cache
+def row_minimum(geometry: int):
+    """:func:`_row_minimum` with the boundary's key ``geometry`` (``Scene.cell.kernel_key``)
+    frozen in as a compile-time literal: ``row_minimum(key)(cell, a, b, ra, rb, species)``."""
+    key = int(geometry)
+
+    @jit
+    def compiled(cell, a, b, ra, rb, species):
+        return _row_minimum(key, cell, a, b, ra, rb, species)
+
+    return compiled

@@ -6,7 +6,7 @@ import networkx as nx
 import numpy as np
 
 from mspackings.enumerate import Scene
-from mspackings.stability import WALLS, analyze, contacts
+from mspackings.stability import analyze, contacts
 
 __all__ = ["contact_network", "network_statistics"]
 
@@ -26,10 +26,11 @@ def contact_network(scene: Scene, positions, rattlers=None) -> nx.Graph:
     -------
     networkx.Graph
         One node per non-rattler disk, labelled by its index, with attributes ``kind="disk"``,
-        ``species`` (0 small, 1 large), ``diameter`` and ``position``; one node per touched wall,
-        ``"left"``, ``"right"`` or ``"bottom"``, with ``kind="wall"``; one edge per contact of
-        docs/model.md (normal force above ``sqrt(fmax m_s g)``) with attributes ``overlap`` (in
-        sigma_s) and ``force``. Graph attribute ``n`` is the scene's number of disks.
+        ``species`` (0 small, 1 large), ``diameter`` and ``position``; one node per touched
+        wall, named as the boundary names it (``"left"``, ``"right"``, ``"bottom"``), with
+        ``kind="wall"``; one edge per contact of docs/model.md (normal force above ``sqrt(fmax
+        m_s g)``) with attributes ``overlap`` (in sigma_s) and ``force``. Graph attribute ``n``
+        is the scene's number of disks.
     """
     pos = np.asarray(positions, dtype=np.float64)
     if rattlers is None:
@@ -51,7 +52,7 @@ def contact_network(scene: Scene, positions, rattlers=None) -> nx.Graph:
     for (i, w), f in zip(walls, wall_force):
         if rattlers[i]:
             continue
-        name = WALLS[w]
+        name = scene.cell.walls[w]
         h = scene.cell.wall_gaps(pos[i])[w]
         g.add_node(name, kind="wall")
         g.add_edge(int(i), name, overlap=0.5 * d[i] - float(h), force=float(f))

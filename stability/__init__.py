@@ -6,7 +6,7 @@ states by that spectrum; :func:`stiffness_threshold` follows a packing in gamma 
 hard-disk vertex to the scene's gamma and :func:`escape_moves` looks for neighbouring states.
 """
 
-from ._analysis import (FORCE_SLACK, RATTLER_WEIGHT, WALLS, ZERO_TOLERANCE_EPS,
+from ._analysis import (FORCE_SLACK, RATTLER_WEIGHT, ZERO_TOLERANCE_EPS,
                         ZERO_TOLERANCE_GAMMA, Analysis, analyze, contacts, dynamical_matrix,
                         hessian, zero_tolerance)
 from ._carry import ESCAPE_AMPLITUDES, ESCAPE_MODES, escape_moves, soften
@@ -15,7 +15,7 @@ from ._stiffness import (BISECTION_TOLERANCE, MAX_LOG_STEP, REARRANGEMENT, Stiff
                          stiffness_threshold)
 
 __all__ = [
-    "hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance", "WALLS",
+    "hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance",
     "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK",
     "same_spectrum", "SpectrumIndex", "SPECTRUM_TOLERANCE",
     "soften", "escape_moves", "ESCAPE_MODES", "ESCAPE_AMPLITUDES",

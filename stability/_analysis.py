@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, Walls,
-                                  kernels_for, zero_tolerance)
+from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, kernels_for,
+                                  zero_tolerance)
 
 __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance",
            "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK"]
@@ -16,9 +16,6 @@ __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "ze
 RATTLER_WEIGHT = 1e-3
 #: A packing is force-balanced when every net force is below FORCE_SLACK * fmax.
 FORCE_SLACK = 1.0
-
-#: Wall names, indexed by the wall column of :func:`contacts` (the boundary's order).
-WALLS = Walls.walls
 
 NOT_BALANCED = "not force-balanced"
 NEGATIVE = "negative eigenvalue"
@@ -113,6 +110,8 @@ class Analysis:
         "no non-rattler left"; ``None`` when MS.
     max_force : float
         Largest net force on a disk.
+    wall_names : tuple of str
+        The boundary's wall names, indexed by the wall column of ``wall_contacts``.
     """
 
     stable: bool
@@ -122,6 +121,7 @@ class Analysis:
     wall_contacts: np.ndarray
     reason: str | None
     max_force: float
+    wall_names: tuple = ("left", "right", "bottom")
 
     @property
     def n_rattlers(self) -> int:
@@ -129,10 +129,12 @@ class Analysis:
         return int(self.rattlers.sum())
 
     def contact_set(self) -> frozenset:
-        """Contacts between non-rattlers, ``(i, j)`` or ``(i, "left" | "right" | "bottom")``."""
+        """Contacts between non-rattlers, ``(i, j)`` or ``(i, wall name)`` (``"left"``,
+        ``"right"``, ``"bottom"`` in the walled cell)."""
         r = self.rattlers
         pairs = {(int(i), int(j)) for i, j in self.pair_contacts if not (r[i] or r[j])}
-        return frozenset(pairs | {(int(i), WALLS[w]) for i, w in self.wall_contacts if not r[i]})
+        names = self.wall_names
+        return frozenset(pairs | {(int(i), names[w]) for i, w in self.wall_contacts if not r[i]})
 
 
 def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
@@ -161,7 +163,11 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
         count += np.bincount(walls[:, 0], minlength=n)
         lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
         zero = np.abs(lam) < lam0
-        weight = (vec[:, zero] ** 2).sum(axis=1).reshape(-1, 2).sum(axis=1)
+        weight = (vec[:, zero] ** 2).sum(axis=1)
+        trivial = scene.cell.trivial_modes(scene.masses[active])
+        if trivial.shape[1]:  # the boundary's own zero modes (a translation) move no rattler
+            weight = weight - (trivial ** 2).sum(axis=1)
+        weight = weight.reshape(-1, 2).sum(axis=1)
         idx = np.flatnonzero(active)
         new = idx[(count[idx] < 3) & (weight > RATTLER_WEIGHT)]
         if new.size == 0:
@@ -175,8 +181,9 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
 
     Follows docs/model.md: contacts are touches whose normal force exceeds ``sqrt(fmax m_s g)``; a
     negative eigenvalue of D over all disks means not MS; rattlers (fewer than three contacts and
-    a zero-mode weight above ``RATTLER_WEIGHT``) are removed round by round, D rebuilt each time;
-    the packing is MS when D over the N' non-rattlers has 2N' eigenvalues above lambda_0.
+    a weight above ``RATTLER_WEIGHT`` in the zero modes beyond the boundary's trivial ones) are
+    removed round by round, D rebuilt each time; the packing is MS when D over the N'
+    non-rattlers has its eigenvalues above lambda_0 beyond the boundary's trivial zero modes.
 
     Parameters
     ----------
@@ -203,6 +210,7 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     (False, 'no non-rattler left', [True])
     """
     pos = _positions(scene, positions)
+    names = scene.cell.walls
     fc = np.empty_like(pos)
     worst = float(np.sqrt(kernels_for(scene).conservative_forces(pos, scene.params, fc)))
     pairs, walls, _, _ = contacts(scene, pos, contact_force=contact_force)
@@ -210,17 +218,17 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     empty = np.zeros(0)
     tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
     if not worst < tol:
-        return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst)
+        return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst, names)
     eig = np.linalg.eigh(dynamical_matrix(scene, pos, contact_force=contact_force))
     lam_all = eig[0]
     if lam_all[0] < -zero_tolerance(scene.gamma, max(abs(lam_all[0]), abs(lam_all[-1]))):
-        return Analysis(False, no_rattlers, empty, pairs, walls, NEGATIVE, worst)
+        return Analysis(False, no_rattlers, empty, pairs, walls, NEGATIVE, worst, names)
     rattler, lam = _find_rattlers(scene, pos, contact_force, pairs, walls, eig)
     if lam is None:
-        return Analysis(False, rattler, empty, pairs, walls, NO_DISK, worst)
+        return Analysis(False, rattler, empty, pairs, walls, NO_DISK, worst, names)
     lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
     if lam[0] < -lam0:
-        return Analysis(False, rattler, lam, pairs, walls, NEGATIVE, worst)
+        return Analysis(False, rattler, lam, pairs, walls, NEGATIVE, worst, names)
     if lam[scene.cell.zero_modes] <= lam0:  # beyond the boundary's trivial zero modes
-        return Analysis(False, rattler, lam, pairs, walls, ZERO_MODE, worst)
-    return Analysis(True, rattler, lam, pairs, walls, None, worst)
+        return Analysis(False, rattler, lam, pairs, walls, ZERO_MODE, worst, names)
+    return Analysis(True, rattler, lam, pairs, walls, None, worst, names)

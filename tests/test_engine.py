@@ -4,6 +4,7 @@ import math
 import pickle
 
 import naive
+import numba
 import numpy as np
 import pytest
 from scipy import stats
@@ -11,7 +12,7 @@ from scipy import stats
 from mspackings.enumerate import (Deposition, Scene, StartError, TimeStepError, acceptance_rate,
                                   fmax_floor, random_start, relax, run_trials, time_step, trial_rng)
 from mspackings.enumerate import _kernels
-from mspackings.enumerate import Params
+from mspackings.enumerate import Params, Walls
 from mspackings.enumerate._kernels import BUDGET, kernels
 
 N7 = dict(n=7, width=4.25314)
@@ -94,12 +95,12 @@ def _random_overlapping(rng, n, width, diam, margin=1e-4):
 @pytest.mark.parametrize("walls", [True, False])
 def test_forces_are_minus_the_gradient_of_an_independent_energy(rng, walls):
     scene = Scene(n=6, width=3.0, gamma=0.01)
-    k = kernels(walls, walls, True)
+    k = kernels(Walls.kernel_key, walls, walls, True)
     d, m = scene.diameters, scene.masses
     for _ in range(20):
         pos = _random_overlapping(rng, 6, 3.0, d)
         fc = np.empty_like(pos)
-        p = Params(d, m, 3.0, scene.gamma if walls else 0.0, 2.0, 0.25, scene.fmax)
+        p = Params(d, m, scene.cell.params, scene.gamma if walls else 0.0, 2.0, 0.25, scene.fmax)
         k.conservative_forces(pos, p, fc)
         ref = naive.fd_forces(pos, d, m, 3.0, scene.gamma, walls=walls)
         np.testing.assert_allclose(fc, ref, atol=1e-7)
@@ -109,7 +110,7 @@ def test_forces_are_minus_the_gradient_of_an_independent_energy(rng, walls):
 
 def test_energy_is_conserved_without_damping_to_second_order_in_dt():
     scene = Scene(n=4, width=2.5, damping=0.0, gamma=0.01)
-    k = kernels(True, True, False)
+    k = kernels(Walls.kernel_key, True, True, False)
     m = scene.masses
     p = scene.params._replace(fmax=0.0)
     start = np.array([[0.6, 0.6], [1.8, 0.7], [1.0, 1.7], [1.9, 2.0]])
@@ -271,14 +272,14 @@ def test_n1_and_n2_trials():
 
 def test_a_gamma_sweep_compiles_nothing_new():
     scene = Scene(n=3, width=2.65)
-    k = kernels(True, True, True)
+    k = kernels(Walls.kernel_key, True, True, True)
     relax(scene, [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
     impl = {name: getattr(_kernels, name) for name in ("_integrate", "_newton", "_forces")}
+    impl["integrate"] = k.integrate  # one signature per boundary (other tests add one)
     before = {name: len(f.signatures) for name, f in impl.items()}
     for gamma in (1e-6, 1e-4, 1e-2):
         relax(scene.with_gamma(gamma), [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
     assert {name: len(f.signatures) for name, f in impl.items()} == before
-    assert len(k.integrate.signatures) == 1
 
 
 def test_time_step_follows_the_stiffest_contact():
@@ -306,7 +307,7 @@ def _balanced_column(scene):
 def test_newton_refuses_a_balanced_saddle():
     from mspackings.stability import dynamical_matrix
     scene = Scene(n=2, width=3.0, ratio=1.0)
-    k = kernels(True, True, True)
+    k = kernels(Walls.kernel_key, True, True, True)
     column = _balanced_column(scene)
     fc = np.empty_like(column)
     assert math.sqrt(k.conservative_forces(column, scene.params, fc)) < 1e-15
@@ -330,13 +331,17 @@ def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
     scene = Scene(n=1, width=2.0)
     g = scene.gravity
     rest = np.array([[1.0, 0.5 - g / 8]])
-    args = (scene.params,)
-    flags = (True, True, True)
+    key = scene.cell.kernel_key  # a compile-time literal, as the kernels' closures pass it
+
+    @numba.njit
+    def settles_at(pos, vel, target, p, time_left):
+        return _kernels._settles_at(pos, vel, target, p, time_left, key, True, True, True)
+
     for vy, expected in ((0.45 * g / 4, True), (0.55 * g / 4, False)):
-        assert _kernels._settles_at(rest, np.array([[0.0, vy]]), rest, *args, 0.0, *flags) is expected
+        assert settles_at(rest, np.array([[0.0, vy]]), rest, scene.params, 0.0) is expected
     slide = (g / 8) / (2 * math.sqrt(2) * 100.0)  # reaches the margin in t = 100
     for t, expected in ((90.0, True), (110.0, False)):
-        assert _kernels._settles_at(rest, np.array([[slide, 0.0]]), rest, *args, t, *flags) is expected
+        assert settles_at(rest, np.array([[slide, 0.0]]), rest, scene.params, t) is expected
 
 
 @pytest.mark.parametrize("trial", [406, 1098, 2930])

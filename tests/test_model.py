@@ -83,5 +83,5 @@ def test_scene_builds_its_boundary_and_bundle():
     assert scene.cell.zero_modes == 0
     assert scene.max_frequency == pytest.approx(np.sqrt(8.0))
     p = scene.params
-    assert (p.width, p.g, p.eps_w, p.b, p.fmax) == (scene.width, scene.gamma, 2.0, 0.25, 1e-14)
+    assert (p.cell, p.g, p.eps_w, p.b, p.fmax) == ((scene.width,), scene.gamma, 2.0, 0.25, 1e-14)
     assert p.diam is scene.diameters and p.mass is scene.masses

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene, minimize, relax, run_trials
-from mspackings.enumerate import Params
+from mspackings.enumerate import Params, Walls
 from mspackings.enumerate._kernels import kernels
 from mspackings.stability import (SpectrumIndex, analyze, contacts, dynamical_matrix, hessian,
                                   same_spectrum, stiffness_threshold)
@@ -29,9 +29,9 @@ def _away_from_edges(rng, scene, margin=1e-5):
 @pytest.mark.parametrize("walls", [True, False])
 def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
     scene = Scene(n=6, width=3.0, gamma=0.01)
-    k = kernels(walls, walls, True)
+    k = kernels(Walls.kernel_key, walls, walls, True)
     d, m = scene.diameters, scene.masses
-    p01 = Params(d, m, scene.width, 0.01, 2.0, scene.damping, scene.fmax)
+    p01 = Params(d, m, scene.cell.params, 0.01, 2.0, scene.damping, scene.fmax)
     h = 1e-6
     for _ in range(10):
         pos = _away_from_edges(rng, scene)
@@ -53,7 +53,7 @@ def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
 
 
 def test_free_connected_cluster_has_exactly_two_zero_modes(rng):
-    k = kernels(False, False, True)
+    k = kernels(Walls.kernel_key, False, False, True)
     scene = Scene(n=6, width=3.0)
     for _ in range(10):
         pos = _away_from_edges(rng, scene)

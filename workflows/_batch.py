@@ -43,7 +43,7 @@ def classify_packing(scene_obj, positions, mirror):
         return False, analysis.rattlers, eigenvalues, ""
     eigenvalues[:analysis.eigenvalues.size] = analysis.eigenvalues
     key = contacts_key(scene_obj.species, analysis.rattlers, analysis.pair_contacts,
-                       analysis.wall_contacts, mirror=mirror)
+                       analysis.wall_contacts, mirror=mirror, wall_names=analysis.wall_names)
     return True, analysis.rattlers, eigenvalues, key
 
 

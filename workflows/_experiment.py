@@ -299,7 +299,8 @@ def _model(scene, pos, mirror):
         return False, res.positions, lam, ""
     lam[:a.eigenvalues.size] = a.eigenvalues
     return True, res.positions, lam, contacts_key(scene.species, a.rattlers, a.pair_contacts,
-                                                  a.wall_contacts, mirror=mirror)
+                                                  a.wall_contacts, mirror=mirror,
+                                                  wall_names=a.wall_names)
 
 
 class _MeasuredCatalog:

@@ -1,0 +1,171 @@
+"""Boundaries as an interface: a new boundary is one module that registers itself.
+
+``periodic_x.py`` (beside this file) adds a cell periodic along x from one module; nothing in
+the package names it. The checks are independent of the kernels: an energy written here in plain
+Python (nearest images, the floor, gravity), finite differences of it, the symmetries of a
+periodic cell (a shift along x and the mirror image change no energy, spectrum or network key),
+and the analytic ring of three disks on the floor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import periodic_x  # noqa: F401  (registers "periodic-x")
+from mspackings.enumerate import BOUNDARIES, Scene, kernels_for, relax, run_trials, seed_vertex
+from mspackings.graphs import canonical_key, contact_network, contacts_key
+from mspackings.stability import analyze
+
+WIDTH = 3.4
+
+
+def _scene(**kw):
+    return Scene(**{"n": 4, "width": WIDTH, "boundary": "periodic-x", "gamma": 0.01, **kw})
+
+
+def _energy(pos, scene):
+    """Plain-Python energy: pairs through the nearest image, the floor, gravity."""
+    d, m, w = scene.diameters, scene.masses, scene.width
+    e = 0.0
+    for i in range(scene.n):
+        e += m[i] * scene.gamma * pos[i][1]
+        a = d[i] / 2
+        if pos[i][1] < a:
+            e += 0.5 * scene.wall_energy * (1 - pos[i][1] / a) ** 2
+        for j in range(i + 1, scene.n):
+            dx = (pos[i][0] - pos[j][0]) % w
+            dx = min(dx, w - dx)
+            r = math.hypot(dx, pos[i][1] - pos[j][1])
+            s = (d[i] + d[j]) / 2
+            if r < s:
+                e += 0.5 * (1 - r / s) ** 2
+    return e
+
+
+def _crowded(rng, scene):
+    """Overlapping configurations with disks near the seam x = 0 = width."""
+    pos = np.column_stack([rng.uniform(-0.6, 0.6, scene.n) % scene.width,
+                           rng.uniform(0.3, 1.6, scene.n)])
+    return pos
+
+
+def test_the_registry_knows_the_new_boundary_and_checks_its_width():
+    assert BOUNDARIES["periodic-x"] is periodic_x.PeriodicX
+    scene = _scene()
+    assert scene.cell.walls == ("bottom",) and scene.cell.zero_modes == 1
+    with pytest.raises(ValueError, match=r"^width must be a finite number > twice the largest "
+                                         r"diameter 2.504, got 2.4$"):
+        _scene(width=2.4)
+    with pytest.raises(ValueError, match="boundary must be one of .*'periodic-x'"):
+        _scene(boundary="torus")
+
+
+def test_forces_across_the_seam_are_minus_the_gradient_of_a_plain_energy(rng):
+    scene = _scene()
+    k, p = kernels_for(scene), scene.params
+    h = 1e-7
+    for _ in range(20):
+        pos = _crowded(rng, scene)
+        fc = np.empty_like(pos)
+        k.conservative_forces(pos, p, fc)
+        assert k.potential_energy(pos, p) == pytest.approx(_energy(pos, scene), rel=1e-12)
+        fd = np.empty_like(pos)
+        for i in range(scene.n):
+            for c in range(2):
+                up, down = pos.copy(), pos.copy()
+                up[i, c] += h
+                down[i, c] -= h
+                fd[i, c] = -(_energy(up, scene) - _energy(down, scene)) / (2 * h)
+        # central differences: error ~ h^2 V''' ~ 1e-14, rounding ~ eps V / h ~ 1e-9
+        np.testing.assert_allclose(fc, fd, atol=1e-7)
+
+
+def test_a_shift_along_x_and_the_mirror_image_change_no_energy_force_or_spectrum(rng):
+    scene = _scene()
+    k, p = kernels_for(scene), scene.params
+    n = scene.n
+    for _ in range(10):
+        pos = _crowded(rng, scene)
+        shifted = np.column_stack([(pos[:, 0] + 1.37) % scene.width, pos[:, 1]])
+        for other, mirrored in ((shifted, False), (scene.cell.mirror(pos), True)):
+            # rounding of x mod width moves a coordinate by ~1 ulp of the width: energies
+            # agree to ~1e-15 relative, the Hessian's entries to ~1e-13 of its largest
+            assert k.potential_energy(other, p) == pytest.approx(k.potential_energy(pos, p),
+                                                                 rel=1e-12)
+            fa, fb = np.empty_like(pos), np.empty_like(pos)
+            k.conservative_forces(pos, p, fa)
+            k.conservative_forces(other, p, fb)
+            if mirrored:
+                fb[:, 0] = -fb[:, 0]
+            np.testing.assert_allclose(fb, fa, atol=1e-12)
+            ha, hb = np.empty((2 * n, 2 * n)), np.empty((2 * n, 2 * n))
+            keep = np.ones(n, bool)
+            k.hessian(pos, p, 0.0, keep, ha)
+            k.hessian(other, p, 0.0, keep, hb)
+            np.testing.assert_allclose(np.linalg.eigvalsh(hb), np.linalg.eigvalsh(ha), atol=1e-11)
+
+
+def test_a_ring_of_three_disks_on_the_floor_is_ms_with_one_trivial_zero_mode():
+    # three equal disks in a cell of width 3 - 3 delta: each overlaps both neighbours by delta
+    delta = 0.01
+    scene = _scene(n=3, ratio=1.0, width=3.0 - 3 * delta, gamma=1e-3)
+    start = np.array([[0.2 + k * scene.width / 3, 0.5] for k in range(3)])
+    res = relax(scene, start)
+    assert res.converged
+    # the floor carries each disk's weight: eps_w (1 - h/a) / a = m g
+    a = 0.5
+    np.testing.assert_allclose(res.positions[:, 1], a * (1 - scene.gamma * a / scene.wall_energy),
+                               rtol=0, atol=1e-12)
+    gaps = np.sort(np.diff(np.sort(res.positions[:, 0] % scene.width)))
+    np.testing.assert_allclose(gaps, scene.width / 3, atol=1e-9)
+    result = analyze(scene, res.positions)
+    assert result.stable and not result.rattlers.any()
+    lam = result.eigenvalues
+    # exactly one zero eigenvalue (the shift along x), the rest positive
+    assert abs(lam[0]) < 1e-10 and lam[1] > 1e-4
+    assert result.contact_set() == {(0, 1), (0, 2), (1, 2), (0, "bottom"), (1, "bottom"),
+                                    (2, "bottom")}
+    # wider than three diameters the disks only touch the floor: nothing is left
+    loose = _scene(n=3, ratio=1.0, width=3.2, gamma=1e-3)
+    res = relax(loose, start)
+    assert analyze(loose, res.positions).reason == "no non-rattler left"
+
+
+def test_trials_on_the_new_boundary_end_in_ms_packings_whose_identity_respects_its_symmetry():
+    scene = _scene(n=5, width=3.2, gamma=1.85e-3, fmax=1e-13)
+    trials = run_trials(scene, 11, range(30))
+    assert trials.converged.all()
+    stable = held = 0
+    for pos in trials.positions:
+        a = analyze(scene, pos)
+        if not a.stable:
+            continue
+        stable += 1
+        # a disk resting on two others has two contacts; it is no rattler only because the
+        # rattler rule discounts the translation, in which every disk has weight m_i / M
+        count = np.bincount(a.pair_contacts.ravel(), minlength=scene.n)
+        count += np.bincount(a.wall_contacts[:, 0], minlength=scene.n)
+        held += int(((count < 3) & ~a.rattlers).any())
+        assert abs(a.eigenvalues[0]) < 1e-9 * a.eigenvalues[-1]  # the translation
+        key = contacts_key(scene.species, a.rattlers, a.pair_contacts, a.wall_contacts,
+                           wall_names=a.wall_names)
+        assert key == canonical_key(contact_network(scene, pos, a.rattlers))
+        for image in (np.column_stack([(pos[:, 0] + 0.77) % scene.width, pos[:, 1]]),
+                      scene.cell.mirror(pos)):
+            b = analyze(scene, image)
+            assert b.stable and (b.rattlers == a.rattlers).all()
+            # one packing: its spectrum to the MS test's resolution, its key exactly
+            np.testing.assert_allclose(b.eigenvalues, a.eigenvalues, rtol=0,
+                                       atol=1e-9 * a.eigenvalues[-1])
+            assert contacts_key(scene.species, b.rattlers, b.pair_contacts, b.wall_contacts,
+                                wall_names=b.wall_names) == key
+    assert stable >= 10 and held >= 1
+
+
+def test_the_vertex_walk_refuses_a_boundary_it_cannot_explore():
+    with pytest.raises(ValueError, match="^boundary: the hard-disk vertex walk .* 'periodic-x' "
+                                         "is not explorable"):
+        seed_vertex(_scene())
