@@ -9,8 +9,9 @@ fmax floor, the largest contact frequency).
 A boundary is one module: a frozen dataclass subclassing :class:`Boundary` that answers the
 questions in NumPy, plus the same geometry compiled (plain numbers in and out), handed to
 :func:`register`. ``enumerate/_walls.py`` (walls at ``x = 0`` and ``x = width``, a floor) is the
-model's boundary and the example to copy; ``tests/test_boundaries.py`` adds a cell periodic in
-``x`` from one module and runs trials, the MS test and the network key on it.
+model's boundary and the example to copy; ``tests/periodic_x.py`` adds a cell periodic in
+``x`` from one module, and ``tests/test_boundaries.py`` runs trials, the MS test, the network
+key and Delta R on it.
 
 The kernels reach a boundary's compiled geometry through :func:`displacement`,
 :func:`wall_gaps`, :func:`wall_normals` and :func:`start_x`, which take the boundary's key
@@ -36,11 +37,17 @@ from numba import types
 from numba.core.errors import TypingError
 from numba.extending import overload
 
-__all__ = ["Boundary", "BOUNDARIES", "register", "displacement", "wall_gaps", "wall_normals",
-           "start_x"]
+__all__ = ["Boundary", "BOUNDARIES", "WALL_NAMES", "ENTRY_POINTS", "register", "lookup",
+           "displacement", "wall_gaps", "wall_normals", "start_x"]
 
 #: ``Scene.boundary`` value -> boundary class (filled by :func:`register`).
 BOUNDARIES: dict = {}
+#: Wall names a boundary may use (the network key has a colour for each).
+WALL_NAMES = ("left", "right", "bottom")
+#: Entry-point group through which an installed package offers boundaries (``name = module``):
+#: :func:`lookup` imports the module of a name not yet registered, so that a process (a Dask
+#: worker) that rebuilds a scene from its dict knows the boundary without importing it first.
+ENTRY_POINTS = "mspackings.boundaries"
 #: ``Boundary.kernel_key`` -> the boundary's compiled geometry.
 _COMPILED: dict = {}
 
@@ -99,11 +106,18 @@ class Boundary:
         """The mirror image of a configuration (a new array, any shape (..., 2))."""
         raise NotImplementedError
 
-    def images(self, positions, mirror: bool) -> tuple:
+    def images(self, positions, mirror: bool, reference=None) -> tuple:
         """The configurations that are one state with ``positions``: itself, and its mirror
-        image when ``mirror`` (docs/model.md, *Mirror images*)."""
+        image when ``mirror`` (docs/model.md, *Mirror images*). A boundary with continuous
+        symmetries (a translation) returns those of its images that bring ``positions``
+        nearest to ``reference`` (an (n, 2) configuration); a finite symmetry group ignores it.
+        """
         pos = np.asarray(positions, dtype=np.float64)
         return (pos, self.mirror(pos)) if mirror else (pos,)
+
+    def centroid(self, points) -> np.ndarray:
+        """Centroid (2,) of points (k, 2) in the cell: their mean."""
+        return np.asarray(points, dtype=np.float64).mean(axis=0)
 
     def confine(self, positions, radius) -> np.ndarray:
         """``positions`` (n, 2) moved into the cell, disks of radius ``radius`` (n,) (a new
@@ -174,6 +188,17 @@ def register(name: str, boundary: type, *, displacement, wall_gaps, wall_normals
     """
     if not (isinstance(boundary, type) and issubclass(boundary, Boundary)):
         raise TypeError(f"boundary must be a Boundary subclass, got {boundary!r}")
+    walls = tuple(boundary.walls)
+    if not set(walls) <= set(WALL_NAMES) or len(set(walls)) != len(walls):
+        raise ValueError(f"boundary: walls must be distinct names among {WALL_NAMES} (the "
+                         f"network key colours them), got {walls}")
+    if sorted(boundary.mirror_walls) != list(range(len(walls))):
+        raise ValueError(f"boundary: mirror_walls must permute the {len(walls)} walls, got "
+                         f"{boundary.mirror_walls}")
+    modes = np.asarray(boundary(1.0).trivial_modes(np.ones(2)))
+    if modes.shape != (4, boundary.zero_modes):
+        raise ValueError(f"boundary: trivial_modes must give zero_modes = {boundary.zero_modes} "
+                         f"columns, got shape {modes.shape} for two disks")
     functions = (displacement, wall_gaps, wall_normals, start_x)
     digest = hashlib.sha256(str(name).encode())
     for function in functions:
@@ -184,6 +209,18 @@ def register(name: str, boundary: type, *, displacement, wall_gaps, wall_normals
     _COMPILED[key] = SimpleNamespace(displacement=displacement, wall_gaps=wall_gaps,
                                      wall_normals=wall_normals, start_x=start_x)
     return boundary
+
+
+def lookup(name: str):
+    """The boundary class registered as ``name``, importing the module an installed package
+    names for it in the :data:`ENTRY_POINTS` group if it is not registered yet; ``None`` if
+    there is none."""
+    if name not in BOUNDARIES:
+        from importlib.metadata import entry_points
+        for point in entry_points(group=ENTRY_POINTS):
+            if point.name == name:
+                point.load()  # its module registers the boundary
+    return BOUNDARIES.get(name)
 
 
 def _source(function) -> str:

@@ -24,10 +24,11 @@ __all__ = ["Params", "pair_touches", "pair_energy", "pair_force", "pair_stiffnes
            "wall_energy", "wall_force", "wall_stiffness", "pair_compliance", "wall_compliance"]
 
 #: The numbers every kernel needs, in one bundle built once per scene (``Scene.params``):
-#: diameters (n,), masses (n,), the boundary's numbers ``cell`` (``Scene.cell.params``, e.g.
-#: the width; its type selects the boundary's compiled geometry, :mod:`._boundary`), gravity g,
-#: wall energy eps_w, damping b and the force threshold fmax. The structure (walls, gravity,
-#: damping present or not) is not in it: it is compiled in (``kernels``).
+#: diameters (n,), masses (n,), the boundary's numbers ``cell`` (``Scene.cell.params``, a tuple
+#: such as ``(width,)``; the kernels' literal ``geometry`` key says whose, :mod:`._boundary`),
+#: gravity g, wall energy eps_w, damping b and the force threshold fmax. The structure (the
+#: boundary; walls, gravity, damping present or not) is not in it: it is compiled in
+#: (``kernels``).
 Params = namedtuple("Params", ["diam", "mass", "cell", "g", "eps_w", "b", "fmax"])
 
 

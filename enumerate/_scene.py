@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._boundary import BOUNDARIES
+from ._boundary import BOUNDARIES, lookup
 from ._walls import Walls
 from ._model import Params
 
@@ -114,7 +114,7 @@ class Scene:
             raise ValueError(f"n must be an integer >= 1, got {n!r}")
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         set_("n", int(n))
-        if self.boundary not in BOUNDARIES:
+        if not isinstance(self.boundary, str) or lookup(self.boundary) is None:
             raise ValueError(f"boundary must be one of {tuple(BOUNDARIES)}, got {self.boundary!r}")
         if self.mass_rule not in _MASS_RULES:
             raise ValueError(f"mass_rule must be one of {_MASS_RULES}, got {self.mass_rule!r}")
@@ -159,7 +159,7 @@ class Scene:
 
     @property
     def has_walls(self) -> bool:
-        """Whether the cell has side walls and a floor."""
+        """Whether the cell has walls (the walled cell: two sides and a floor)."""
         return self.cell.has_walls
 
     @property

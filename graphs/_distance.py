@@ -56,7 +56,7 @@ def _squared_min(scene, a, b, ra, rb, mirror: bool) -> float:
     """
     species = scene.species
     best, pending = math.inf, []
-    images = scene.cell.images(b, mirror)
+    images = scene.cell.images(b, mirror, reference=a)
     nearest = row_minimum(scene.cell.kernel_key)
     for m, image in enumerate(images):
         low, distinct = nearest(scene.cell.params, a, image, ra, rb, species)
@@ -75,7 +75,8 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
 
     The Euclidean norm of the 2N' coordinate difference over the non-rattlers, minimised over
     swaps of equal disks (an exact assignment problem per species) and, with ``mirror``, over the
-    mirror image ``x -> width - x`` of ``b``. Defined when the packings have the same rattlers up
+    mirror image ``x -> width - x`` of ``b``; distances and images are the boundary's
+    (``scene.cell``: a periodic cell adds its translations). Defined when the packings have the same rattlers up
     to swaps of equal disks (the same number of rattlers of each species); infinite otherwise.
 
     Parameters

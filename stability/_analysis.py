@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, kernels_for,
                                   zero_tolerance)
@@ -80,7 +82,8 @@ def contacts(scene: Scene, positions, *, contact_force: float | None = None):
     pairs : numpy.ndarray
         (P, 2) int, disk indices ``i < j``.
     walls : numpy.ndarray
-        (W, 2) int, rows ``(disk, wall)`` with wall 0 left, 1 right, 2 bottom.
+        (W, 2) int, rows ``(disk, wall)``, the wall an index into ``scene.cell.walls`` (0 left,
+        1 right, 2 bottom in the walled cell).
     pair_force, wall_force : numpy.ndarray
         Normal forces of those contacts.
     """
@@ -142,6 +145,37 @@ def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return matrix[np.ix_(idx, idx)]
 
 
+def _trivial_modes(scene: Scene, pairs, active) -> np.ndarray:
+    """The boundary's trivial zero modes over the active disks (2 N_active, k), as the motion
+    of the heaviest cluster of touching disks.
+
+    A translation of the whole cell's content is trivial, but with a rattler present the zero
+    modes also hold the rattler's own motion, and which combination is "the" translation is a
+    choice: the projector onto the whole content's translation leaves every backbone disk a
+    weight ``m_i m_r / (M_backbone M)``, above ``RATTLER_WEIGHT``. The backbone's frame is the
+    physical one (a rattler is what moves against the rest): the translation of the heaviest
+    connected cluster of the active disks' pair contacts, which is a zero mode because no
+    contact ties it to the other disks (the boundary's walls resist no trivial mode). A lone
+    disk is no cluster: when no two disks touch nothing is discounted.
+    """
+    idx = np.flatnonzero(active)
+    where = np.full(scene.n, -1)
+    where[idx] = np.arange(idx.size)
+    linked = pairs[active[pairs[:, 0]] & active[pairs[:, 1]]]
+    graph = coo_matrix((np.ones(len(linked)), (where[linked[:, 0]], where[linked[:, 1]])),
+                       shape=(idx.size, idx.size))
+    _, label = connected_components(graph, directed=False)
+    mass = scene.masses[idx]
+    heaviest = np.argmax(np.bincount(label, weights=mass))
+    cluster = label == heaviest
+    out = np.zeros((2 * idx.size, scene.cell.zero_modes))
+    if cluster.sum() < 2:
+        return out  # no two disks touch: each lone disk moves against the others, none is kept
+    rows = np.repeat(2 * np.flatnonzero(cluster), 2) + np.tile([0, 1], int(cluster.sum()))
+    out[rows] = scene.cell.trivial_modes(mass[cluster])
+    return out
+
+
 def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
     """Remove rattlers round by round (the model's (docs/model.md) gravity-correct rule).
 
@@ -164,9 +198,8 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
         lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
         zero = np.abs(lam) < lam0
         weight = (vec[:, zero] ** 2).sum(axis=1)
-        trivial = scene.cell.trivial_modes(scene.masses[active])
-        if trivial.shape[1]:  # the boundary's own zero modes (a translation) move no rattler
-            weight = weight - (trivial ** 2).sum(axis=1)
+        if scene.cell.zero_modes:  # the boundary's own zero modes (a translation) move no rattler
+            weight = weight - (_trivial_modes(scene, pairs, active) ** 2).sum(axis=1)
         weight = weight.reshape(-1, 2).sum(axis=1)
         idx = np.flatnonzero(active)
         new = idx[(count[idx] < 3) & (weight > RATTLER_WEIGHT)]

@@ -133,7 +133,8 @@ def escape_moves(scene: Scene, positions, modes: int = ESCAPE_MODES,
     mass = np.repeat(scene.masses[keep], 2)
     radius = 0.5 * scene.diameters
     out = []
-    for m in range(min(int(modes), vectors.shape[1])):
+    first = scene.cell.zero_modes  # the boundary's trivial modes move nothing that matters
+    for m in range(first, min(first + int(modes), vectors.shape[1])):
         shape = np.zeros_like(pos)
         shape[keep] = (vectors[:, m] / np.sqrt(mass)).reshape(-1, 2)
         shape /= np.abs(shape).max()

@@ -41,7 +41,7 @@ class StiffnessPath:
         x_c <= width / 2 at the scene's gamma.
     contact_changes : tuple
         ``(gamma, "gained" | "lost", contact)`` for contacts that appeared or vanished smoothly,
-        a contact being ``(i, j)`` or ``(i, "left" | "right" | "bottom")``.
+        a contact being ``(i, j)`` or ``(i, wall name)`` (:meth:`Analysis.contact_set`).
     reason : str
         What ended the path.
     """
@@ -83,7 +83,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
     if not first.stable:
         return StiffnessPath(math.nan, np.zeros(0), np.zeros((0, 2)), (), f"not MS at the scene's gamma ({first.reason})")
     mobile = ~first.rattlers
-    mirror = scene.cell.folds(pos[mobile, 0].mean())
+    mirror = scene.cell.folds(scene.cell.centroid(pos[mobile])[0])
     changes: list = []
 
     def attempt(p, contacts, gamma):
@@ -127,7 +127,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
         return p, contacts, gamma, None, ""
 
     def centroid(p):
-        c = p[mobile].mean(axis=0)
+        c = scene.cell.centroid(p[mobile])
         return scene.cell.mirror(c) if mirror else c
 
     pos, contacts, gamma, bad, why = sweep(pos, first.contact_set(), scene.gamma, gamma_min,

@@ -169,3 +169,97 @@ def test_the_vertex_walk_refuses_a_boundary_it_cannot_explore():
     with pytest.raises(ValueError, match="^boundary: the hard-disk vertex walk .* 'periodic-x' "
                                          "is not explorable"):
         seed_vertex(_scene())
+
+
+def test_the_hessian_across_the_seam_is_the_derivative_of_the_forces(rng):
+    scene = _scene()
+    k, p = kernels_for(scene), scene.params
+    n, h = scene.n, 1e-6
+    for _ in range(10):
+        pos = _crowded(rng, scene)
+        hess = np.empty((2 * n, 2 * n))
+        k.hessian(pos, p, 0.0, np.ones(n, bool), hess)
+        fd = np.empty_like(hess)
+        for c in range(2 * n):
+            up, down = pos.copy(), pos.copy()
+            up.flat[c] += h
+            down.flat[c] -= h
+            fu, fl = np.empty_like(pos), np.empty_like(pos)
+            k.conservative_forces(up, p, fu)
+            k.conservative_forces(down, p, fl)
+            fd[:, c] = -(fu - fl).ravel() / (2 * h)
+        # central differences of forces: error ~ h^2 F''' ~ 1e-12, rounding ~ eps / h ~ 1e-10;
+        # a contact that opens or closes inside +-h would show as an O(1) entry
+        np.testing.assert_allclose(hess, fd, atol=1e-6)
+
+
+def _periodic_packings(scene, seed, trials):
+    out = []
+    for pos in run_trials(scene, seed, range(trials)).positions:
+        a = analyze(scene, pos)
+        if a.stable:
+            out.append((pos, a))
+    return out
+
+
+def test_delta_r_is_blind_to_a_shift_and_the_mirror_and_sees_another_state():
+    scene = _scene(n=5, width=3.2, gamma=1.85e-3, fmax=1e-13)
+    packings = _periodic_packings(scene, 11, 12)
+    from mspackings.graphs import distance
+    pos, a = packings[0]
+    r = a.rattlers
+    shifted = np.column_stack([(pos[:, 0] + 1.234) % scene.width, pos[:, 1]])
+    # a copy moved along x and its mirror image are the same packing: Delta R is rounding
+    assert distance(scene, pos, shifted, rattlers_a=r, rattlers_b=r) < 1e-9
+    assert distance(scene, pos, scene.cell.mirror(shifted), rattlers_a=r, rattlers_b=r) < 1e-9
+    others = [(q, b) for q, b in packings
+              if contacts_key(scene.species, b.rattlers, b.pair_contacts, b.wall_contacts,
+                              wall_names=b.wall_names)
+              != contacts_key(scene.species, r, a.pair_contacts, a.wall_contacts,
+                              wall_names=a.wall_names)]
+    assert others
+    q, b = others[0]
+    # another contact network is another state: farther than the same-microstate threshold
+    assert distance(scene, pos, q, rattlers_a=r, rattlers_b=b.rattlers) > 0.01
+
+
+def test_a_disk_held_by_two_others_is_no_rattler_beside_a_real_one():
+    # by construction: a ring of three equal disks on the floor spanning the period (each with
+    # two pair contacts and the floor), a fourth disk resting in the groove on disks 0 and 1
+    # (two contacts: held, not free), and a fifth floating far above, touching nothing. The
+    # zero modes are the translation of the four touching disks and the fifth disk's motion,
+    # so the fifth alone is a rattler. Discounting the translation of all five instead would
+    # leave disk 3 a weight m_3 m_4 / (M_4 M_5) = 1/20 and call it a rattler too.
+    from mspackings.stability import contacts, dynamical_matrix
+    from mspackings.stability._analysis import _find_rattlers
+    scene = _scene(n=5, ratio=1.0, width=2.97, gamma=1e-3)
+    w = scene.width
+    ring = [[0.2 + k * w / 3, 0.4999] for k in range(3)]
+    groove = [0.2 + w / 6, 0.4999 + math.sqrt(1.0 - (w / 6) ** 2) - 1e-3]
+    pos = np.array(ring + [groove, [0.2 + w / 2, 5.0]])
+    pairs, walls, _, _ = contacts(scene, pos)
+    assert sorted(map(tuple, pairs.tolist())) == [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3)]
+    eig = np.linalg.eigh(dynamical_matrix(scene, pos))
+    rattlers, lam = _find_rattlers(scene, pos, None, pairs, walls, eig)
+    assert rattlers.tolist() == [False, False, False, False, True]
+    # over the four kept disks only the translation is left as a zero mode
+    assert abs(lam[0]) < 1e-12 and lam[1] > 1e-4
+
+
+def test_register_refuses_an_inconsistent_boundary():
+    from mspackings.enumerate import register_boundary
+
+    class Ceiling(periodic_x.PeriodicX):
+        walls = ("bottom", "top")
+        mirror_walls = (0, 1)
+
+    class Modeless(periodic_x.PeriodicX):
+        zero_modes = 2
+
+    fns = dict(displacement=periodic_x._displacement, wall_gaps=periodic_x._wall_gaps,
+               wall_normals=periodic_x._wall_normals, start_x=periodic_x._start_x)
+    with pytest.raises(ValueError, match="^boundary: walls must be distinct names among"):
+        register_boundary("ceiling", Ceiling, **fns)
+    with pytest.raises(ValueError, match="^boundary: trivial_modes must give zero_modes = 2"):
+        register_boundary("modeless", Modeless, **fns)
+    assert "ceiling" not in BOUNDARIES and "modeless" not in BOUNDARIES

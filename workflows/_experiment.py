@@ -192,6 +192,9 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
     """
     if length_unit not in ("sigma", "mm"):
         raise ValueError(f"length_unit must be 'sigma' or 'mm', got {length_unit!r}")
+    if scene.boundary != "walls":
+        raise ValueError(f"scene: measured catalogs are imported in the walled cell "
+                         f"(boundary 'walls'), got boundary {scene.boundary!r}")
     if length_unit == "mm":
         if small_diameter is None or isinstance(small_diameter, bool) or not (
                 isinstance(small_diameter, (int, float)) and 0 < small_diameter < math.inf):

@@ -21,10 +21,8 @@ def centroids(scene, positions, rattlers):
     """(S, 2) the centroid of each state's non-rattlers, as its mirror image with x_c <= L/2."""
     out = np.empty((len(positions), 2))
     for k, (p, r) in enumerate(zip(positions, rattlers)):
-        c = p[~r].mean(axis=0)
-        if c[0] > scene.width / 2:
-            c[0] = scene.width - c[0]
-        out[k] = c
+        c = scene.cell.centroid(p[~r])
+        out[k] = scene.cell.mirror(c) if scene.cell.folds(c[0]) else c
     return out
 
 

@@ -11,6 +11,11 @@ force threshold.
 0.111, 0.157 and 0.222 (N = 5, width 2.65, height 6; ``--trials`` per dt, default 100,000),
 chi-square and total-variation distance against dt = 0.05.
 
+``change --before FOLDER [--scene n5|n7]``: the state distribution of this engine against an
+earlier commit's (its ``enumerate/`` unpacked in FOLDER), each on a seed of its own, for a
+change that alters trajectories: chi-square and total-variation distance (N = 5 width 2.65
+height 6 with 150,000 trials, N = 7 in the square cell with 100,000 by default).
+
 ``scaling``: trials per second of a campaign on 1 and on 2 local workers (N = 7), and the share
 of wall time the client spends merging and committing.
 
@@ -32,6 +37,7 @@ import statistics
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -331,6 +337,65 @@ def distribution(which: str = "n7", trials: int | None = None, seed: int = 2026,
     say(f"  chi-square {stat:.2f} on {dof} degrees of freedom (rare outcomes pooled): p = {p:.3g}")
 
 
+def _load_engine(folder):
+    """The ``enumerate`` package of an earlier commit, unpacked in ``folder`` (by ``git archive
+    REV enumerate | tar -x -C folder``), imported under a name of its own."""
+    import importlib.util
+
+    root = Path(folder) / "enumerate"
+    init = root / "__init__.py"
+    if not init.is_file():
+        raise SystemExit(f"--before: {folder!s} holds no enumerate/__init__.py; make it with "
+                         f"git archive REV enumerate | tar -x -C {folder!s}")
+    name = "mspackings_before_enumerate"
+    spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[str(root)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def change(before: str, which: str = "n7", trials: int | None = None, seed: int = 4242,
+           out=sys.stdout):
+    """The state distribution of the engine against that of an earlier commit's engine.
+
+    For a change that alters trajectories (time step, settling test, start sampler): each engine
+    runs ``trials`` deposition trials of the scene on a seed of its own (independent samples), the
+    packings of both are classified by this commit's MS test and spectral index, and the outcome
+    counts (states, not MS, unconverged) are compared by a chi-square with rare outcomes pooled
+    and by their total-variation distance beside its sampling level.
+    """
+    say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
+    old = _load_engine(before)
+    kwargs, default = DISTRIBUTION_SCENES[which]
+    trials = trials or default
+    say(f"machine: {machine()}")
+    say(f"scene: {kwargs}, {trials} trials each; engine of {before} on seed {seed}, this "
+        f"engine on seed {seed + 1}")
+    scene = Scene(**kwargs)
+    index = SpectrumIndex()
+    ids = {}
+    for name, engine, s in (("before", old, seed), ("now", None, seed + 1)):
+        t = time.perf_counter()
+        if engine is None:
+            res = run_trials(scene, s, range(trials))
+        else:
+            res = engine.run_trials(engine.Scene(**kwargs), s, range(trials))
+        seconds = time.perf_counter() - t
+        ids[name] = _state_ids(scene, res, index, outcomes=True)
+        say(f"  {name:6s} {trials / seconds:8.1f} trials/s  median steps {np.median(res.steps):.0f}  "
+            f"states {len(_counts(ids[name]))}  not MS {int(np.sum(ids[name] == -1))}  "
+            f"unconverged {int(np.sum(ids[name] == -2))}")
+    a, b = ids["before"], ids["now"]
+    rng = np.random.default_rng(0)
+    counts_a = _counts(a)
+    null = np.median([_tv(_resample(rng, counts_a), _resample(rng, counts_a)) for _ in range(200)])
+    stat, dof, p = chi_square(a, b)
+    say(f"  TV {_tv(counts_a, _counts(b)):.4f} (sampling level {null:.4f}); chi-square {stat:.2f} "
+        f"on {dof} degrees of freedom (rare outcomes pooled): p = {p:.3g}")
+    return p
+
+
 def vibrated(cycles: int = 300, out=sys.stdout):
     """The vibrated-bed protocol against deposition: cost, time step, chain correlation."""
     say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
@@ -453,15 +518,22 @@ def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
     parser.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution",
-                                         "timestep"])
+                                         "timestep", "change"])
     parser.add_argument("--trials", type=int, default=None)
     parser.add_argument("--scene", choices=sorted(DISTRIBUTION_SCENES), default="n7",
                         help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")
+    parser.add_argument("--before", default=None,
+                        help="change: a folder holding an earlier commit's enumerate/ (made by "
+                             "git archive REV enumerate | tar -x -C FOLDER)")
     args = parser.parse_args(argv)
     if args.what == "deposit":
         deposit(args.trials or 1000)
     elif args.what == "distribution":
         distribution(args.scene, args.trials)
+    elif args.what == "change":
+        if args.before is None:
+            parser.error("change needs --before FOLDER")
+        change(args.before, args.scene, args.trials)
     elif args.what == "timestep":
         time_steps(args.trials or 100_000)
     elif args.what == "vibrated":
