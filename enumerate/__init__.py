@@ -32,7 +32,8 @@ from ._vertices import (FORCE_TOL, GAP_TOL, MATCH_TOL, DeadEnd, Edge, Trace, Ver
                         classify_vertex, constraint_labels, constraints, default_ceiling,
                         deposit_hard, seed_from_packing, seed_vertex, trace_edge, vertex_forces,
                         vertex_from_positions, walk)
-from ._vibrate import STANDARD_GRAVITY, Vibrated, run_chain, run_vibrated, vibrate_cycle
+from ._vibrate import (STANDARD_GRAVITY, VIBRATED_TIME_STEP_FRACTION, Vibrated, run_chain,
+                       run_vibrated, vibrate_cycle)
 
 __all__ = [
     "Scene", "fmax_floor", "START_COVERAGE",
@@ -49,4 +50,5 @@ __all__ = [
     "vertex_forces", "classify_vertex", "constraints", "constraint_labels", "default_ceiling",
     "GAP_TOL", "FORCE_TOL", "MATCH_TOL",
     "Vibrated", "vibrate_cycle", "run_chain", "run_vibrated", "STANDARD_GRAVITY",
+    "VIBRATED_TIME_STEP_FRACTION",
 ]

@@ -273,27 +273,6 @@ def _mass_weighted_hessian(pos, p, geometry, walls, gravity, damping):
 
 
 @jit
-def _smallest_margin(pos, p, geometry, walls, gravity, damping):
-    """Smallest |gap| or overlap over all pairs and walls: how far the network is from a change.
-
-    A pair's gap is ``r - a_i - a_j`` (in that order of rounding), a wall's ``h - a_i``.
-    """
-    diam = p.diam
-    n = pos.shape[0]
-    margin = np.inf
-    for i in range(n):
-        ai = 0.5 * diam[i]
-        for j in range(i + 1, n):
-            dx, dy = displacement(geometry, p.cell, pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1])
-            r = math.sqrt(dx ** 2 + dy ** 2)
-            margin = min(margin, abs(r - ai - 0.5 * diam[j]))
-        if walls:
-            for h in wall_gaps(geometry, p.cell, pos[i, 0], pos[i, 1], 0.0):
-                margin = min(margin, abs(h - ai))
-    return margin
-
-
-@jit
 def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, damping):
     """Whether damped dynamics from (pos, vel) must end at ``target`` (Newton's balanced point).
 
@@ -301,24 +280,26 @@ def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, dampin
 
     In the harmonic basin of ``target`` (mass-weighted Hessian D, eigenpairs lambda_k, v_k) the
     motion's energy in the stiff modes, ``E = sum_k (c_k^2 + lambda_k q_k^2) / 2`` with
-    ``c_k, q_k`` the mass-weighted velocity and displacement along v_k, only decays, so the
-    mass-weighted excursion stays below ``sqrt(2 E / lambda_min)``, and no gap or overlap
-    changes by more than ``2 sqrt(E / (lambda_min m_min))``. Motion along zero modes (a rattler
-    sliding on the frictionless floor) is not damped: over the ``time_left`` that the step
-    budget still allows it moves a gap by at most ``sqrt(2 / m_min) |c_0| time_left``. When the
-    sum is below the smallest gap or overlap at ``target`` the contact network cannot change on
-    the way, and the dynamics can only settle at ``target``. A safety factor of 2 on the bound
+    ``c_k, q_k`` the mass-weighted velocity and displacement along v_k, only decays. A gap or
+    overlap ``g`` of the contact network (every pair, every wall) changes to first order by
+    ``a . q`` with ``a`` its gradient in mass-weighted coordinates, ``a_k = a . v_k``; by
+    Cauchy-Schwarz over the stiff modes ``|sum_k a_k q_k| <= sqrt(2 E sum_k a_k^2 / lambda_k)``
+    at every later time. Motion along zero modes (a rattler sliding on the frictionless floor)
+    is not damped: over the ``time_left`` that the step budget still allows it moves ``g`` by at
+    most ``sqrt(sum_k a_k^2) |c_0| time_left`` (zero modes only). When for every gap and
+    overlap the sum is below its own size at ``target``, the contact network cannot change on
+    the way and the dynamics can only settle at ``target``. A safety factor of 2 on the bound
     covers what the harmonic picture leaves out (anharmonic terms of order |u| / r, Verlet's
-    shadow energy, about 1 % at the scene's time step).
+    shadow energy). For one disk on the floor the bound is the exact amplitude of its bounce
+    (``tests/test_engine.py``).
     """
-    mass = p.mass
+    mass, diam = p.mass, p.diam
     n = pos.shape[0]
     lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, p, geometry, walls, gravity, damping))
     lam0 = zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1])))
     if lam[0] < -lam0:
         return False  # a saddle: no basin to settle in
     energy = 0.0
-    lowest = np.inf
     drift2 = 0.0
     for k in range(2 * n):
         c = 0.0
@@ -329,14 +310,46 @@ def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, dampin
             q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
         if lam[k] <= lam0:
             drift2 += c * c
-            continue
-        energy += 0.5 * (c * c + lam[k] * q * q)
-        lowest = min(lowest, lam[k])
-    m_min = mass.min()
-    reach = math.sqrt(2.0 * drift2 / m_min) * time_left
-    if energy > 0.0:
-        reach += 2.0 * math.sqrt(energy / (lowest * m_min))
-    return 2.0 * reach < _smallest_margin(target, p, geometry, walls, gravity, damping)
+        else:
+            energy += 0.5 * (c * c + lam[k] * q * q)
+    bounce = math.sqrt(2.0 * max(energy, 0.0))
+    slide = math.sqrt(drift2) * time_left
+    for i in range(n):
+        ai = 0.5 * diam[i]
+        wi = 1.0 / math.sqrt(mass[i])
+        for j in range(i + 1, n):
+            dx, dy = displacement(geometry, p.cell, target[i, 0], target[i, 1], target[j, 0],
+                                  target[j, 1])
+            r = math.sqrt(dx * dx + dy * dy)
+            nx = dx / r
+            ny = dy / r
+            wj = 1.0 / math.sqrt(mass[j])
+            stiff = 0.0
+            free = 0.0
+            for k in range(2 * n):
+                ak = nx * (vec[2 * i, k] * wi - vec[2 * j, k] * wj) + \
+                    ny * (vec[2 * i + 1, k] * wi - vec[2 * j + 1, k] * wj)
+                if lam[k] <= lam0:
+                    free += ak * ak
+                else:
+                    stiff += ak * ak / lam[k]
+            if not 2.0 * (bounce * math.sqrt(stiff) + slide * math.sqrt(free)) < \
+                    abs(r - ai - 0.5 * diam[j]):
+                return False
+        if walls:
+            for h, (axis, sign, _) in zip(wall_gaps(geometry, p.cell, target[i, 0], target[i, 1],
+                                                    0.0), wall_normals(geometry, p.cell)):
+                stiff = 0.0
+                free = 0.0
+                for k in range(2 * n):
+                    ak = sign * vec[2 * i + axis, k] * wi
+                    if lam[k] <= lam0:
+                        free += ak * ak
+                    else:
+                        stiff += ak * ak / lam[k]
+                if not 2.0 * (bounce * math.sqrt(stiff) + slide * math.sqrt(free)) < abs(h - ai):
+                    return False
+    return True
 
 
 @jit

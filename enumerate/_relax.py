@@ -18,9 +18,13 @@ __all__ = ["Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials",
 
 #: Default time step as a fraction of the shortest contact period 2 pi / omega_max. The stiffest
 #: contact is a small disk on a wall (omega^2 = 4 eps_w / (m_s sigma_s^2 / 4) = 8 at eps_w = 2);
-#: 1/20 of its period keeps velocity Verlet's phase error near 0.4 % and far from its stability
-#: limit (omega dt = 2). See the benchmark's error-against-run-time table.
-TIME_STEP_FRACTION = 1.0 / 20.0
+#: 1/10 of its period (omega dt = 0.63, dt = 0.222) keeps velocity Verlet's phase error near
+#: 1.6 % and far from its stability limit (omega dt = 2). Where a trial ends depends on the
+#: time step only through which basin the damped fall finds (the end point is a balanced
+#: packing whatever dt), and the state distribution at 1/10 is that at 1/20 and at dt = 0.05
+#: within sampling error: the benchmark's time-step table (N = 5, 100,000 trials per dt) and
+#: its ``change`` runs (N = 5 and N = 7 against the engine at 1/20), README *Throughput*.
+TIME_STEP_FRACTION = 1.0 / 10.0
 #: Newton polish: tried once the largest force is below NEWTON_FORCE m_s g, every NEWTON_EVERY
 #: steps at most, with NEWTON_ITER iterations.
 NEWTON_FORCE = 1e-3
@@ -44,10 +48,16 @@ class _Protocol:
     """What every protocol shares: the relaxation settings' checks and the plain-dict form.
 
     Subclasses are frozen dataclasses with ``max_steps``, ``time_step`` and ``newton`` fields
-    and a class attribute ``name``.
+    and a class attribute ``name``; ``time_step_fraction`` is their default time step as a
+    fraction of the shortest contact period (:func:`time_step`).
     """
 
     name = ""
+    time_step_fraction = TIME_STEP_FRACTION
+
+    def step_size(self, scene: Scene) -> float:
+        """The time step on ``scene``: ``time_step``, or the protocol's default fraction."""
+        return self.time_step or time_step(scene, self.time_step_fraction)
 
     def _check_relaxation(self):
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) \
@@ -159,7 +169,7 @@ def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None =
     k = kernels_for(scene)
     vel = np.zeros_like(pos) if vel is None else vel
     params = scene.params
-    dt = protocol.time_step or time_step(scene)
+    dt = protocol.step_size(scene)
     e0 = k.potential_energy(pos, params)
     e0 += 0.5 * float(np.sum(params.mass[:, None] * vel * vel))
     energy_limit = e0 + 0.5 * abs(e0) + 1e-9
@@ -257,7 +267,7 @@ def run_trials(scene: Scene, seed: int, trials, protocol: Deposition | None = No
     if t == 0:
         return Trials(idx, positions, converged, max_force, steps)
     _, max_attempts = acceptance_rate(scene)
-    dt = protocol.time_step or time_step(scene)
+    dt = protocol.step_size(scene)
     deposit, words, newton_force = kernels_for(scene).deposit, seed_words(seed), _newton_force(
         scene, protocol)
     for a in range(0, t, DEPOSIT_CHUNK):  # compiled chunks; Ctrl-C is seen between them

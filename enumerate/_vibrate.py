@@ -20,13 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._kernels import kernels_for
-from ._relax import (Relaxed, TimeStepError, Trials, _check_positions, _integrate, _Protocol,
-                     time_step)
+from ._relax import Relaxed, TimeStepError, Trials, _check_positions, _integrate, _Protocol
 from ._scene import Scene
 from ._start import random_start, trial_rng
 
 __all__ = ["Vibrated", "vibrate_cycle", "run_chain", "run_vibrated", "STANDARD_GRAVITY",
-           "VIBRATED_STREAM"]
+           "VIBRATED_STREAM", "VIBRATED_TIME_STEP_FRACTION"]
 
 #: g in m/s^2, for the map from seconds to reduced time.
 STANDARD_GRAVITY = 9.80665
@@ -34,6 +33,10 @@ STANDARD_GRAVITY = 9.80665
 VIBRATED_STREAM = 0x76696272
 #: A cycle longer than this many steps is refused (the time unit is tiny at small gamma).
 MAX_CYCLE_STEPS = 200_000_000
+#: The vibrated bed's default time step, as a fraction of the shortest contact period: 1/20
+#: (dt = 0.111 in the walled cell), where its cycle statistics and energy balance were measured
+#: (README, *The vibrated bed*); deposition's 1/10 was tested on the deposition protocol only.
+VIBRATED_TIME_STEP_FRACTION = 1.0 / 20.0
 
 
 def _positive(name, value, *, integer=False, low=0.0, low_open=True):
@@ -65,7 +68,8 @@ class Vibrated(_Protocol):
         Third stage; the default ``Gamma = 0.5`` (< 1) never lifts the bed off the floor.
     max_steps, time_step, newton
         The final relaxation to fmax, as in :class:`Deposition`; the time step also drives the
-        vibration.
+        vibration. ``None``: ``VIBRATED_TIME_STEP_FRACTION`` (1/20) of the shortest contact
+        period, half deposition's: the driven bed's distribution was measured there.
     """
 
     small_diameter: float
@@ -82,6 +86,7 @@ class Vibrated(_Protocol):
     newton: bool = True
 
     name = "vibrated"
+    time_step_fraction = VIBRATED_TIME_STEP_FRACTION
 
     def __post_init__(self):
         _positive("small_diameter", self.small_diameter)
@@ -116,7 +121,7 @@ class Vibrated(_Protocol):
         if not (scene.has_walls and scene.has_gravity):
             raise ValueError("protocol: the vibrated protocol needs a walled scene with gravity")
         t0 = self.time_unit(scene)
-        dt = self.time_step or time_step(scene)
+        dt = self.step_size(scene)
         out = []
         for name, f, seconds, accel in (
                 ("shake", self.shake_frequency, self.shake_seconds, self.shake_acceleration),

@@ -74,10 +74,11 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
     """Delta R between two packings, in sigma_s.
 
     The Euclidean norm of the 2N' coordinate difference over the non-rattlers, minimised over
-    swaps of equal disks (an exact assignment problem per species) and, with ``mirror``, over the
-    mirror image ``x -> width - x`` of ``b``; distances and images are the boundary's
-    (``scene.cell``: a periodic cell adds its translations). Defined when the packings have the same rattlers up
-    to swaps of equal disks (the same number of rattlers of each species); infinite otherwise.
+    swaps of equal disks (an exact assignment problem per species) and, with ``mirror``, over
+    the mirror image ``x -> width - x`` of ``b``; distances and images are the boundary's
+    (``scene.cell``: a periodic cell adds its translations). Defined when the packings have the
+    same rattlers up to swaps of equal disks (the same number of rattlers of each species);
+    infinite otherwise.
 
     Parameters
     ----------

@@ -1,12 +1,19 @@
 """Behaviour kept across refactors: stores bit-identical to the ones the engine made before.
 
-The digests below were computed once, at commit b859972 (before the architecture change of
-issue 12), by running these same campaigns and hashing every stored array a campaign's result
-depends on: the per-trial log (state, Delta R) and the states (positions, rattlers,
-eigenvalues, counts, first trials, network keys, spreads). Wall times are left out (they are
-the only stored values that legitimately differ between runs). A change to the engine, the
-identity rule or the store that moves any bit of any trial fails here; such a change must come
-with its own statistical test and a new digest, argued in its commit.
+The digests below are of stores made by running these same campaigns, hashing every stored
+array a campaign's result depends on: the per-trial log (state, Delta R) and the states
+(positions, rattlers, eigenvalues, counts, first trials, network keys, spreads). Wall times are
+left out (they are the only stored values that legitimately differ between runs). A change to
+the engine, the identity rule or the store that moves any bit of any trial fails here; such a
+change must come with its own statistical test and a new digest, argued in its commit.
+
+History: the first digests were computed at commit b859972, before the architecture change of
+issue 12, and held through it (commits 2e9ebcc and 074ab17, the boundary as one module). The
+present ones are of the faster engine of issue 13 (the settling test per gap, dt = 1/10 of the
+shortest contact period), whose state distribution equals the old engine's within sampling
+error: ``python -m mspackings.workflows.bench change --before DIR`` with DIR holding 074ab17's
+``enumerate/``, N = 5 (150,000 trials each) p = 0.95, N = 7 (100,000 each) p = 0.35 (README,
+*Throughput*).
 
 Floating point: the kernels use no fastmath and no parallel reductions, and NumPy's generators
 are bit-reproducible, so the digests hold on any x86-64 host with the pinned dependencies
@@ -24,16 +31,16 @@ from mspackings.workflows import open_catalog, run_campaign
 N4 = Scene(n=4, width=2.65)  # the embedded default scene of ``mspackings campaign STORE``
 N7 = Scene(n=7, width=4.25314, height=4.25314)
 
-#: (scene, trials or None for the whole saturated campaign) -> sha256 at b859972
+#: (scene, trials or None for the whole saturated campaign) -> sha256 of the store
 DIGESTS = {
     ("n4", 4000):
-        "4fa3d4fcc92d7579e6e7825be50f9dad8b14c24d9cab0c199da6a436c3153502",
+        "0f3886d813a511f82429f821ca03a48d2f8e5538bf547d97a12747ce94e57020",
     ("n7", 1000):
-        "dc4239ba2ca5889d86ebc17f0d5aeeefa399b2a401ba1253e1d8f88075cf28e4",
+        "db665e45f259f138d5ec75a45d500f4e2ff95bdcd415d97e143fc3c8b8489d59",
     ("n4", None):
-        "889016e23f7304deb1f8569e26c6c4af38dacb6b4b0aa268b48f4b261320387d",
+        "fc3cf5b4d41a24d9f924a42d52f5a26db17bb1262b2527aa22aaca494f008599",
     ("n7", 20000):
-        "9e248d613317efa5db5b7f84ceecf5c5ca02070197fdbf5e9da426f2dcb653c0",
+        "c470935abf764b4bb28b0ed8b50a0a4ad9ca956792f22f90590aac32985aa658",
 }
 
 

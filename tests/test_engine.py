@@ -285,7 +285,7 @@ def test_a_gamma_sweep_compiles_nothing_new():
 def test_time_step_follows_the_stiffest_contact():
     scene = Scene(**N7)
     assert scene.max_frequency == pytest.approx(math.sqrt(8.0))
-    assert time_step(scene) == pytest.approx(2 * math.pi / math.sqrt(8) / 20)
+    assert time_step(scene) == pytest.approx(2 * math.pi / math.sqrt(8) / 10)
     assert time_step(scene.with_gamma(1e-6)) == time_step(scene)
 
 
@@ -324,10 +324,12 @@ def test_newton_refuses_a_balanced_saddle():
 
 def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
     # one small disk resting on the floor: vertical stiffness 4 eps_w / d^2 = 8 on a unit mass,
-    # overlap g / 8; its bouncing cannot open the contact while 2 sqrt(E / 8) < g / 8, with
-    # E = v^2 / 2, i.e. while v < g / 4; the kernel asks half that (its safety factor 2).
-    # Horizontal sliding is undamped: it counts as v_x sqrt(2) t over the time t left, against
-    # the same smallest margin (the floor overlap; the walls are 0.5 away).
+    # overlap g / 8. Bouncing with speed v its centre moves by at most v / sqrt(8) (the harmonic
+    # amplitude, which the bound gives exactly: E = v^2 / 2, the floor's gradient (0, 1) lies
+    # on the mode of eigenvalue 8), so the contact cannot open while v / sqrt(8) < g / 8; the
+    # kernel asks half that (its safety factor 2): v < sqrt(8) g / 16.
+    # Sliding is undamped and moves no floor gap: it counts against the walls, 0.5 away, as
+    # v_x t over the time t left.
     scene = Scene(n=1, width=2.0)
     g = scene.gravity
     rest = np.array([[1.0, 0.5 - g / 8]])
@@ -337,9 +339,10 @@ def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
     def settles_at(pos, vel, target, p, time_left):
         return _kernels._settles_at(pos, vel, target, p, time_left, key, True, True, True)
 
-    for vy, expected in ((0.45 * g / 4, True), (0.55 * g / 4, False)):
+    bounce = math.sqrt(8.0) * g / 16
+    for vy, expected in ((0.95 * bounce, True), (1.05 * bounce, False)):
         assert settles_at(rest, np.array([[0.0, vy]]), rest, scene.params, 0.0) is expected
-    slide = (g / 8) / (2 * math.sqrt(2) * 100.0)  # reaches the margin in t = 100
+    slide = 0.5 / (2 * 100.0)  # reaches half the wall gap in t = 100
     for t, expected in ((90.0, True), (110.0, False)):
         assert settles_at(rest, np.array([[slide, 0.0]]), rest, scene.params, t) is expected
 

@@ -11,8 +11,9 @@ import naive
 import numpy as np
 import pytest
 
-from mspackings.enumerate import (STANDARD_GRAVITY, Scene, Vibrated, random_start, relax,
-                                  run_chain, run_vibrated, time_step, trial_rng, vibrate_cycle)
+from mspackings.enumerate import (STANDARD_GRAVITY, VIBRATED_TIME_STEP_FRACTION, Scene, Vibrated,
+                                  random_start, relax, run_chain, run_vibrated, time_step,
+                                  trial_rng, vibrate_cycle)
 from mspackings.enumerate import kernels_for
 from mspackings.graphs import distance
 from mspackings.stability import analyze
@@ -43,8 +44,9 @@ def test_time_unit_and_amplitudes():
         assert amp * 4e-3 * (2 * math.pi * f) ** 2 / STANDARD_GRAVITY == pytest.approx(accel)
         # a whole number of periods (5 and 200 here), in steps no longer than the protocol's
         assert steps * dt * t0 == pytest.approx(seconds, rel=1e-12)
-        assert time_step(scene) * (1 - 1.0 / steps) < dt <= time_step(scene)
-    assert rest[1] == 0.0 and rest[4] == time_step(scene)
+        dt_max = time_step(scene, VIBRATED_TIME_STEP_FRACTION)  # 1/20 of the shortest period
+        assert dt_max * (1 - 1.0 / steps) < dt <= dt_max
+    assert rest[1] == 0.0 and rest[4] == time_step(scene, VIBRATED_TIME_STEP_FRACTION)
     assert rest[3] * rest[4] * t0 == pytest.approx(0.4, rel=1e-3)
     # stage lengths round to whole periods; less than one period is refused in one line
     odd = Vibrated(small_diameter=4.0, shake_seconds=0.104).stages(scene)[0]

@@ -171,9 +171,13 @@ def test_network_nodes_and_edges():
 def test_rattlers_do_not_change_the_key():
     """A floor rattler slid along the floor: same rattlers, same network key, Delta R 0."""
     scene = Scene(n=7, width=4.25314)
-    base = run_trials(scene, 1, [13]).positions[0]  # holds a rattler on the floor
-    a = analyze(scene, base)
-    assert a.stable and a.rattlers.sum() == 1
+    for base in run_trials(scene, 1, range(600)).positions:  # about 1 in 60 holds a rattler
+        a = analyze(scene, base)
+        if a.stable and a.rattlers.sum() == 1 and \
+                base[a.rattlers][0, 1] < 0.5 * scene.diameters[a.rattlers][0]:
+            break  # one rattler, resting on the floor
+    else:
+        raise AssertionError("no packing with one floor rattler in 600 trials")
     (r,) = np.flatnonzero(a.rattlers)
     gaps = np.linalg.norm(base - base[r], axis=1) - 0.5 * (scene.diameters + scene.diameters[r])
     gaps[r] = np.inf

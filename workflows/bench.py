@@ -41,8 +41,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mspackings.enumerate import (Deposition, Scene, Vibrated, random_start, relax, run_trials,
-                                  run_vibrated, time_step, trial_rng)
+from mspackings.enumerate import (VIBRATED_TIME_STEP_FRACTION, Deposition, Scene, Vibrated,
+                                  random_start, relax, run_trials, run_vibrated, time_step,
+                                  trial_rng)
 from mspackings.stability import SpectrumIndex, analyze
 
 from ._baseline import BASELINE_DT, plain_relax
@@ -181,7 +182,8 @@ def deposit(trials: int = 1000, out=sys.stdout):
     scene = SCENE
     say(f"machine: {machine()}")
     say(f"scene: N={scene.n} width={scene.width} gamma={scene.gamma} fmax={scene.fmax}; "
-        f"engine dt={time_step(scene):.4f} (1/20 of the wall-contact period), baseline dt={BASELINE_DT}")
+        f"engine dt={time_step(scene):.4f} (1/10 of the wall-contact period), "
+        f"baseline dt={BASELINE_DT}")
     speed(max(100, trials // 2), say=say)
     stages(max(100, trials // 2), say=say)
     step_cost(say=say)
@@ -348,7 +350,8 @@ def _load_engine(folder):
         raise SystemExit(f"--before: {folder!s} holds no enumerate/__init__.py; make it with "
                          f"git archive REV enumerate | tar -x -C {folder!s}")
     name = "mspackings_before_enumerate"
-    spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[str(root)])
+    spec = importlib.util.spec_from_file_location(name, init,
+                                                  submodule_search_locations=[str(root)])
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
@@ -383,8 +386,9 @@ def change(before: str, which: str = "n7", trials: int | None = None, seed: int 
             res = engine.run_trials(engine.Scene(**kwargs), s, range(trials))
         seconds = time.perf_counter() - t
         ids[name] = _state_ids(scene, res, index, outcomes=True)
-        say(f"  {name:6s} {trials / seconds:8.1f} trials/s  median steps {np.median(res.steps):.0f}  "
-            f"states {len(_counts(ids[name]))}  not MS {int(np.sum(ids[name] == -1))}  "
+        say(f"  {name:6s} {trials / seconds:8.1f} trials/s  median steps "
+            f"{np.median(res.steps):.0f}  states {len(_counts(ids[name]))}  "
+            f"not MS {int(np.sum(ids[name] == -1))}  "
             f"unconverged {int(np.sum(ids[name] == -2))}")
     a, b = ids["before"], ids["now"]
     rng = np.random.default_rng(0)
@@ -427,7 +431,8 @@ def vibrated(cycles: int = 300, out=sys.stdout):
         f"between the two halves of the chains of one run (half the sample: an upper level)")
     index = SpectrumIndex()
     ids = {}
-    for dt in (time_step(small), time_step(small) / 2):
+    for dt in (time_step(small, VIBRATED_TIME_STEP_FRACTION),
+               time_step(small, VIBRATED_TIME_STEP_FRACTION) / 2):
         t = time.perf_counter()
         trials = run_vibrated(small, 5, cycles, Vibrated(small_diameter=4.0, time_step=dt))
         seconds = time.perf_counter() - t
