@@ -392,8 +392,8 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
         worst = _conservative_forces(x, p, fc, geometry, walls, gravity, damping)
         if worst < fmax * fmax:
             if minimum_only:
-                hess = _mass_weighted_hessian(x, p, geometry, walls, gravity, damping)
-                lam = np.linalg.eigvalsh(hess)
+                dmat = _mass_weighted_hessian(x, p, geometry, walls, gravity, damping)
+                lam = np.linalg.eigvalsh(dmat)
                 if lam[0] < -zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1]))):
                     return False
             pos[:, :] = x

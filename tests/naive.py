@@ -31,6 +31,11 @@ def energy(pos, diam, mass, width, g, eps_w=2.0, walls=True):
 
 def fd_forces(pos, diam, mass, width, g, eps_w=2.0, h=1e-7, walls=True):
     """Forces as minus central finite differences of :func:`energy`."""
+    return fd_minus_gradient(lambda p: energy(p, diam, mass, width, g, eps_w, walls), pos, h)
+
+
+def fd_minus_gradient(energy_of, pos, h):
+    """Minus the central finite differences (n, 2) of a function of positions (n, 2)."""
     pos = np.array(pos, dtype=float)
     out = np.zeros_like(pos)
     for i in range(len(pos)):
@@ -38,8 +43,20 @@ def fd_forces(pos, diam, mass, width, g, eps_w=2.0, h=1e-7, walls=True):
             p, m = pos.copy(), pos.copy()
             p[i, k] += h
             m[i, k] -= h
-            out[i, k] = -(energy(p, diam, mass, width, g, eps_w, walls)
-                          - energy(m, diam, mass, width, g, eps_w, walls)) / (2 * h)
+            out[i, k] = -(energy_of(p) - energy_of(m)) / (2 * h)
+    return out
+
+
+def fd_hessian(forces_of, pos, h):
+    """Hessian (2n, 2n) as minus central finite differences of a force function (n, 2) -> (n, 2),
+    coordinates ordered x_0, y_0, x_1, ..."""
+    pos = np.array(pos, dtype=float)
+    out = np.empty((pos.size, pos.size))
+    for c in range(pos.size):
+        p, q = pos.copy(), pos.copy()
+        p.flat[c] += h
+        q.flat[c] -= h
+        out[:, c] = -(forces_of(p) - forces_of(q)).ravel() / (2 * h)
     return out
 
 

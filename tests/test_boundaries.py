@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import naive
 import numpy as np
 import pytest
 
@@ -45,6 +46,12 @@ def _energy(pos, scene):
     return e
 
 
+def _forces(k, pos, p):
+    out = np.empty_like(pos)
+    k.conservative_forces(pos, p, out)
+    return out
+
+
 def _crowded(rng, scene):
     """Overlapping configurations with disks near the seam x = 0 = width."""
     pos = np.column_stack([rng.uniform(-0.6, 0.6, scene.n) % scene.width,
@@ -72,13 +79,7 @@ def test_forces_across_the_seam_are_minus_the_gradient_of_a_plain_energy(rng):
         fc = np.empty_like(pos)
         k.conservative_forces(pos, p, fc)
         assert k.potential_energy(pos, p) == pytest.approx(_energy(pos, scene), rel=1e-12)
-        fd = np.empty_like(pos)
-        for i in range(scene.n):
-            for c in range(2):
-                up, down = pos.copy(), pos.copy()
-                up[i, c] += h
-                down[i, c] -= h
-                fd[i, c] = -(_energy(up, scene) - _energy(down, scene)) / (2 * h)
+        fd = naive.fd_minus_gradient(lambda x: _energy(x, scene), pos, h)
         # central differences: error ~ h^2 V''' ~ 1e-14, rounding ~ eps V / h ~ 1e-9
         np.testing.assert_allclose(fc, fd, atol=1e-7)
 
@@ -179,15 +180,7 @@ def test_the_hessian_across_the_seam_is_the_derivative_of_the_forces(rng):
         pos = _crowded(rng, scene)
         hess = np.empty((2 * n, 2 * n))
         k.hessian(pos, p, 0.0, np.ones(n, bool), hess)
-        fd = np.empty_like(hess)
-        for c in range(2 * n):
-            up, down = pos.copy(), pos.copy()
-            up.flat[c] += h
-            down.flat[c] -= h
-            fu, fl = np.empty_like(pos), np.empty_like(pos)
-            k.conservative_forces(up, p, fu)
-            k.conservative_forces(down, p, fl)
-            fd[:, c] = -(fu - fl).ravel() / (2 * h)
+        fd = naive.fd_hessian(lambda x: _forces(k, x, p), pos, h)
         # central differences of forces: error ~ h^2 F''' ~ 1e-12, rounding ~ eps / h ~ 1e-10;
         # a contact that opens or closes inside +-h would show as an O(1) entry
         np.testing.assert_allclose(hess, fd, atol=1e-6)
@@ -263,3 +256,41 @@ def test_register_refuses_an_inconsistent_boundary():
     with pytest.raises(ValueError, match="^boundary: trivial_modes must give zero_modes = 2"):
         register_boundary("modeless", Modeless, **fns)
     assert "ceiling" not in BOUNDARIES and "modeless" not in BOUNDARIES
+
+
+def test_an_installed_package_offers_a_boundary_through_its_entry_point(monkeypatch):
+    # a process that rebuilds a scene from its dict (a Dask worker) has not imported the
+    # boundary's module: Scene looks the name up in the mspackings.boundaries entry points
+    import importlib.metadata
+    from mspackings.enumerate import register_boundary
+
+    class Lazy(periodic_x.PeriodicX):
+        pass
+
+    loaded = []
+
+    class Point:
+        name = "lazy-x"
+
+        def load(self):
+            loaded.append(self.name)
+            register_boundary("lazy-x", Lazy, displacement=periodic_x._displacement,
+                              wall_gaps=periodic_x._wall_gaps,
+                              wall_normals=periodic_x._wall_normals, start_x=periodic_x._start_x)
+
+    def entry_points(group):
+        assert group == "mspackings.boundaries"
+        return [Point()]
+
+    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
+    monkeypatch.delitem(BOUNDARIES, "lazy-x", raising=False)
+    try:
+        assert isinstance(Scene.from_dict(_scene(boundary="periodic-x").to_dict()
+                                          | {"boundary": "lazy-x"}).cell, Lazy)
+        assert loaded == ["lazy-x"]
+        _scene(boundary="lazy-x")  # registered now: no second load
+        assert loaded == ["lazy-x"]
+        with pytest.raises(ValueError, match="^boundary must be one of .*got 'nowhere'$"):
+            _scene(boundary="nowhere")
+    finally:
+        BOUNDARIES.pop("lazy-x", None)

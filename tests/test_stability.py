@@ -2,6 +2,7 @@
 
 import math
 
+import naive
 import numpy as np
 import pytest
 
@@ -26,6 +27,12 @@ def _away_from_edges(rng, scene, margin=1e-5):
             return pos
 
 
+def _forces(k, pos, p):
+    out = np.empty_like(pos)
+    k.conservative_forces(pos, p, out)
+    return out
+
+
 @pytest.mark.parametrize("walls", [True, False])
 def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
     scene = Scene(n=6, width=3.0, gamma=0.01)
@@ -37,15 +44,7 @@ def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
         pos = _away_from_edges(rng, scene)
         hess = np.empty((12, 12))
         k.hessian(pos, p01, 0.0, np.ones(6, bool), hess)
-        fd = np.empty_like(hess)
-        for c in range(12):
-            p, q = pos.copy(), pos.copy()
-            p.flat[c] += h
-            q.flat[c] -= h
-            fp, fq = np.empty_like(pos), np.empty_like(pos)
-            k.conservative_forces(p, p01, fp)
-            k.conservative_forces(q, p01, fq)
-            fd[:, c] = -(fp - fq).ravel() / (2 * h)
+        fd = naive.fd_hessian(lambda x: _forces(k, x, p01), pos, h)
         assert np.abs(hess - fd).max() < 1e-8 * max(1.0, np.abs(hess).max())
         np.testing.assert_array_equal(hess, hess.T)
         if walls:
