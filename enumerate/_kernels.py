@@ -25,8 +25,8 @@ import numpy as np
 
 from ._boundary import displacement, wall_gaps, wall_normals
 from ._jit import jit, jit_borrowing
-from ._model import (pair_energy, pair_force, pair_stiffness, pair_stress, pair_touches,
-                     wall_energy, wall_force, wall_stiffness)
+from ._model import (pair_energy, pair_force, pair_push, pair_stiffness, pair_stress,
+                     pair_touches, wall_energy, wall_force, wall_stiffness)
 from ._start import _sample
 from ._stream import stream_for
 
@@ -37,6 +37,11 @@ ZERO_TOLERANCE_EPS = 1e3
 EPS = float(np.finfo(np.float64).eps)
 #: Steps between two energy checks of the integrator (blow-up detection).
 ENERGY_CHECK_EVERY = 1024
+#: Newton's solve leaves out eigenvalues of H below this fraction of the largest (2n eps for
+#: n <= 30: the rounding of H's entries, which least squares with rcond = eps also drops).
+NEWTON_RCOND = 64.0 * EPS
+#: Newton keeps H's eigendecomposition while the largest force falls at least this much a step.
+NEWTON_REFRESH = 1e-2
 
 
 @jit_borrowing
@@ -62,20 +67,21 @@ def _forces(pos, vel, p, fc, ft, floor_y, floor_v, geometry, walls, gravity, dam
             dx, dy = displacement(geometry, p.cell, xi, yi, pos[j, 0], pos[j, 1])
             r2 = dx * dx + dy * dy
             if pair_touches(r2, s):
-                r = math.sqrt(r2)
-                nx = dx / r
-                ny = dy / r
-                f = pair_force(r, s)
-                fc[i, 0] += f * nx
-                fc[i, 1] += f * ny
-                fc[j, 0] -= f * nx
-                fc[j, 1] -= f * ny
+                push, inv_r = pair_push(r2, s)
+                fx = push * dx
+                fy = push * dy
+                fc[i, 0] += fx
+                fc[i, 1] += fy
+                fc[j, 0] -= fx
+                fc[j, 1] -= fy
                 if damping:
-                    vn = b * ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny)
-                    ft[i, 0] -= vn * nx
-                    ft[i, 1] -= vn * ny
-                    ft[j, 0] += vn * nx
-                    ft[j, 1] += vn * ny
+                    # b (v_ij . n) n = b (v_ij . d) d / r^2, d = x_i - x_j
+                    vn = b * ((vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy) * (
+                        inv_r * inv_r)
+                    ft[i, 0] -= vn * dx
+                    ft[i, 1] -= vn * dy
+                    ft[j, 0] += vn * dx
+                    ft[j, 1] += vn * dy
         if walls:
             # sign * f is exact (sign is +1 or -1) and v - 0.0 is v: the walled cell's bits
             for h, (axis, sign, moves) in zip(wall_gaps(geometry, p.cell, xi, yi, floor_y),
@@ -272,6 +278,340 @@ def _mass_weighted_hessian(pos, p, geometry, walls, gravity, damping):
     return hess
 
 
+#: Outcomes of :func:`_stability`: MS, and why not (the strings are ``stability.analyze``'s).
+MS, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK = 0, 1, 2, 3, 4
+
+
+@jit
+def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
+               geometry, walls, gravity, damping):
+    """The MS test of docs/model.md for a boundary without trivial zero modes, compiled.
+
+    Returns (outcome, max |F|, pairs, wall contacts, rattlers (n,), eigenvalues of D over the
+    non-rattlers): the contacts are :func:`_contact_list`'s at ``contact_force``; not
+    balanced when the largest net force is not below ``force_tolerance``; a negative eigenvalue
+    of D over all disks means not MS; rattlers (fewer than three contacts, walls included, and a
+    weight above ``rattler_weight`` in the zero modes, ``|lambda| < lambda_0``) are removed
+    round by round with D rebuilt over the rest; MS when the smallest eigenvalue left is above
+    lambda_0. ``root_mass`` is ``m_i^(-1/2)`` per coordinate, D = H * outer(root_mass, root_mass).
+    ``stability.analyze`` does the same in NumPy for boundaries with trivial modes, and is the
+    reference the tests hold this kernel to.
+    """
+    n = pos.shape[0]
+    fc = np.empty((n, 2))
+    worst = math.sqrt(_conservative_forces(pos, p, fc, geometry, walls, gravity, damping))
+    pairs, _, wall, _ = _contact_list(pos, p, contact_force, geometry, walls, gravity, damping)
+    rattler = np.zeros(n, dtype=np.bool_)
+    if not worst < force_tolerance:
+        return NOT_BALANCED, worst, pairs, wall, rattler, np.zeros(0)
+    hess = np.empty((2 * n, 2 * n))
+    count = np.zeros(n, dtype=np.int64)
+    lam = np.zeros(0)
+    for _ in range(n + 1):
+        active = ~rattler
+        m = 0
+        for i in range(n):
+            m += active[i]
+        if m == 0:
+            return NO_DISK, worst, pairs, wall, rattler, np.zeros(0)
+        _hessian(pos, p, contact_force, active, hess, geometry, walls, gravity, damping)
+        rows = np.empty(2 * m, dtype=np.int64)
+        k = 0
+        for i in range(n):
+            if active[i]:
+                rows[k] = 2 * i
+                rows[k + 1] = 2 * i + 1
+                k += 2
+        dmat = np.empty((2 * m, 2 * m))
+        for a in range(2 * m):
+            for c in range(2 * m):
+                dmat[a, c] = hess[rows[a], rows[c]] * (root_mass[rows[a]] * root_mass[rows[c]])
+        lam, vec = np.linalg.eigh(dmat)
+        lam0 = zero_tolerance(gamma, max(abs(lam[0]), abs(lam[-1])))
+        if m == n and lam[0] < -lam0:
+            return NEGATIVE, worst, pairs, wall, rattler, np.zeros(0)
+        count[:] = 0
+        for q in range(pairs.shape[0]):
+            if active[pairs[q, 0]] and active[pairs[q, 1]]:
+                count[pairs[q, 0]] += 1
+                count[pairs[q, 1]] += 1
+        for q in range(wall.shape[0]):
+            count[wall[q, 0]] += 1
+        new = False
+        for k in range(m):
+            i = rows[2 * k] // 2
+            if count[i] >= 3:
+                continue
+            weight_x = 0.0
+            weight_y = 0.0
+            for z in range(2 * m):
+                if abs(lam[z]) < lam0:
+                    weight_x += vec[2 * k, z] ** 2
+                    weight_y += vec[2 * k + 1, z] ** 2
+            if weight_x + weight_y > rattler_weight:
+                rattler[i] = True
+                new = True
+        if not new:
+            break
+    lam0 = zero_tolerance(gamma, max(abs(lam[0]), abs(lam[-1])))
+    if lam[0] < -lam0:
+        return NEGATIVE, worst, pairs, wall, rattler, lam
+    if lam[0] <= lam0:
+        return ZERO_MODE, worst, pairs, wall, rattler, lam
+    return MS, worst, pairs, wall, rattler, lam
+
+
+@jit
+def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
+                     rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start, pairs,
+                     wall_start, wall, geometry, walls, gravity, damping):
+    """:func:`_stability` of every row ``b`` of ``positions`` (B, n, 2) with ``use[b]``, into
+    the row's ``outcome``, ``max_force``, ``rattlers`` and ``eigenvalues`` (left as they are
+    beyond the spectrum's length, and in unused rows). The contacts of row b are
+    ``pairs[pair_start[b]:pair_start[b + 1]]`` and ``wall[wall_start[b]:wall_start[b + 1]]``
+    (``pairs`` and ``wall`` hold room for every pair and wall of every row); returns the
+    number of pair and of wall contacts written."""
+    n_pairs = 0
+    n_wall = 0
+    for b in range(positions.shape[0]):
+        pair_start[b] = n_pairs
+        wall_start[b] = n_wall
+        if not use[b]:
+            continue
+        code, worst, pp, ww, rattler, lam = _stability(
+            positions[b], p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
+            geometry, walls, gravity, damping)
+        outcome[b] = code
+        max_force[b] = worst
+        rattlers[b] = rattler
+        eigenvalues[b, :lam.shape[0]] = lam
+        pairs[n_pairs:n_pairs + pp.shape[0]] = pp
+        n_pairs += pp.shape[0]
+        wall[n_wall:n_wall + ww.shape[0]] = ww
+        n_wall += ww.shape[0]
+    pair_start[positions.shape[0]] = n_pairs
+    wall_start[positions.shape[0]] = n_wall
+    return n_pairs, n_wall
+
+
+#: A zero mode is a free slide when its weight outside the sliders' x coordinates is below this.
+SLIDE_WEIGHT = 1e-12
+
+
+@jit
+def _basin(target, p, geometry, walls, gravity, damping):
+    """What :func:`_settles` needs of a balanced point ``target``, computed once per point.
+
+    Returns (saddle, lam, vec, lam0, size, root_stiff, root_free, sliding, room, reach):
+    whether some eigenvalue of the mass-weighted Hessian D is below minus the zero tolerance
+    ``lam0`` (a saddle: no basin to settle in), the eigenpairs of D, and for every gap and
+    overlap of the network (each pair ``i < j``, then each wall of each disk) its size ``|g|``
+    at ``target``, the square roots of ``sum_k a_k^2 / lambda_k`` over the stiff modes and of
+    ``sum_k a_k^2`` over the zero modes (``a_k`` the component of its mass-weighted gradient
+    along mode k), and whether a free slider may close it. A *slider* touches no disk and only
+    walls whose normal is vertical (a disk on the frictionless floor): its x is free. When every
+    zero mode lies on the sliders' x coordinates, ``room`` is the least slack a slider has along
+    x before it touches anything (infinite if nothing is in its way) and ``reach`` the longest
+    contact distance of a slider (``s_ij``, or ``a_i / sqrt(eps_w)`` for a wall); otherwise
+    ``room`` is -1.
+    """
+    mass, diam = p.mass, p.diam
+    n = target.shape[0]
+    lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, p, geometry, walls, gravity, damping))
+    lam0 = zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1])))
+    n_walls = len(wall_normals(geometry, p.cell)) if walls else 0
+    m = n * (n - 1) // 2 + n * n_walls
+    size = np.empty(m)
+    root_stiff = np.empty(m)
+    root_free = np.empty(m)
+    sliding = np.zeros(m, dtype=np.bool_)
+    slider = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        ai = 0.5 * diam[i]
+        touches_disk = False
+        for j in range(n):
+            if j != i:
+                dx, dy = displacement(geometry, p.cell, target[i, 0], target[i, 1], target[j, 0],
+                                      target[j, 1])
+                touches_disk |= pair_touches(dx * dx + dy * dy, ai + 0.5 * diam[j])
+        floor = side = False
+        if walls:
+            for h, (axis, _, _) in zip(wall_gaps(geometry, p.cell, target[i, 0], target[i, 1],
+                                                 0.0), wall_normals(geometry, p.cell)):
+                if h < ai:
+                    floor |= axis == 1
+                    side |= axis == 0
+        slider[i] = floor and not side and not touches_disk
+    g = 0
+    for i in range(n):
+        ai = 0.5 * diam[i]
+        wi = 1.0 / math.sqrt(mass[i])
+        for j in range(i + 1, n):
+            dx, dy = displacement(geometry, p.cell, target[i, 0], target[i, 1], target[j, 0],
+                                  target[j, 1])
+            r = math.sqrt(dx * dx + dy * dy)
+            nx = dx / r
+            ny = dy / r
+            wj = 1.0 / math.sqrt(mass[j])
+            stiff = 0.0
+            free = 0.0
+            for k in range(2 * n):
+                ak = nx * (vec[2 * i, k] * wi - vec[2 * j, k] * wj) + \
+                    ny * (vec[2 * i + 1, k] * wi - vec[2 * j + 1, k] * wj)
+                if lam[k] <= lam0:
+                    free += ak * ak
+                else:
+                    stiff += ak * ak / lam[k]
+            size[g] = abs(r - ai - 0.5 * diam[j])
+            root_stiff[g] = math.sqrt(stiff)
+            root_free[g] = math.sqrt(free)
+            sliding[g] = slider[i] or slider[j]
+            g += 1
+        if walls:
+            for h, (axis, sign, _) in zip(wall_gaps(geometry, p.cell, target[i, 0], target[i, 1],
+                                                    0.0), wall_normals(geometry, p.cell)):
+                stiff = 0.0
+                free = 0.0
+                for k in range(2 * n):
+                    ak = sign * vec[2 * i + axis, k] * wi
+                    if lam[k] <= lam0:
+                        free += ak * ak
+                    else:
+                        stiff += ak * ak / lam[k]
+                size[g] = abs(h - ai)
+                root_stiff[g] = math.sqrt(stiff)
+                root_free[g] = math.sqrt(free)
+                sliding[g] = slider[i] and axis == 0
+                g += 1
+    # the zero modes: free slides of the sliders alone?
+    room = np.inf
+    reach = 0.0
+    for k in range(2 * n):
+        if lam[k] <= lam0:
+            other = 0.0
+            for a in range(2 * n):
+                if a % 2 == 1 or not slider[a // 2]:
+                    other += vec[a, k] * vec[a, k]
+            if not other < SLIDE_WEIGHT:
+                room = -1.0
+    if room > 0.0:
+        for i in range(n):
+            if not slider[i]:
+                continue
+            ai = 0.5 * diam[i]
+            left = np.inf
+            right = np.inf
+            for j in range(n):
+                if j == i:
+                    continue
+                s = ai + 0.5 * diam[j]
+                reach = max(reach, s)
+                dx, dy = displacement(geometry, p.cell, target[j, 0], target[j, 1], target[i, 0],
+                                      target[i, 1])
+                if abs(dy) < s:  # in the way of a slide along x
+                    clear = abs(dx) - math.sqrt(s * s - dy * dy)
+                    if dx > 0.0:
+                        right = min(right, clear)
+                    else:
+                        left = min(left, clear)
+            if walls:
+                reach = max(reach, ai / math.sqrt(p.eps_w))
+                for h, (axis, sign, _) in zip(wall_gaps(geometry, p.cell, target[i, 0],
+                                                        target[i, 1], 0.0),
+                                              wall_normals(geometry, p.cell)):
+                    if axis == 0:
+                        if sign > 0.0:
+                            left = min(left, h - ai)
+                        else:
+                            right = min(right, h - ai)
+            room = min(room, left + right)
+    return (lam[0] < -lam0, lam, vec, lam0, size, root_stiff, root_free, sliding, room, reach)
+
+
+@jit
+def _settles(pos, vel, target, p, time_left, lam, vec, lam0, size, root_stiff, root_free,
+             sliding, room, reach):
+    """Whether damped dynamics from (pos, vel) must end at ``target``, whose basin
+    (:func:`_basin`, not a saddle) is given: the bound of :func:`_settles_at`, gap by gap.
+
+    Free slides (every zero mode a slider's x, ``room`` >= 0) are not held against the time
+    left. The motion's whole harmonic energy ``E_all`` (stiff modes and slides) bounds every
+    gap that no slider closes, since the mechanical energy only decays and a slider's own terms
+    (its floor spring and gravity at their minimum, the springs of the disks it runs into) are
+    never negative: so the network of everything but the sliders cannot change, and a slider
+    keeps its floor. It may run into a disk or a side wall and bounce back (a touch that has no
+    force left once every force is below fmax). At rest the others are back at ``target``, so
+    it can be held from both sides only if its slack along x there, ``room``, is not positive;
+    ``room`` must exceed ``4 reach sqrt(2 E_all)`` (a bound on any overlap it can make, twice),
+    that condition with a margin; then it stays a rattler. Where this fails the slides count
+    against ``time_left``.
+    """
+    mass = p.mass
+    n = pos.shape[0]
+    energy = 0.0
+    drift2 = 0.0
+    for k in range(2 * n):
+        c = 0.0
+        q = 0.0
+        for a in range(2 * n):
+            w = math.sqrt(mass[a // 2])
+            c += vec[a, k] * w * vel[a // 2, a % 2]
+            q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
+        if lam[k] <= lam0:
+            drift2 += c * c
+        else:
+            energy += 0.5 * (c * c + lam[k] * q * q)
+    if drift2 > 0.0 and room >= 0.0:
+        bounce = math.sqrt(2.0 * max(energy + 0.5 * drift2, 0.0))
+        held = 4.0 * reach * bounce < room
+        for g in range(size.shape[0]):
+            if held and not sliding[g] and not 2.0 * bounce * root_stiff[g] < size[g]:
+                held = False
+        if held:
+            return True
+    bounce = math.sqrt(2.0 * max(energy, 0.0))
+    slide = math.sqrt(drift2) * time_left
+    for g in range(size.shape[0]):
+        if not 2.0 * (bounce * root_stiff[g] + slide * root_free[g]) < size[g]:
+            return False
+    return True
+
+
+#: The cached x* is used only while Newton's step from the present point, in x*'s stiff modes,
+#: lands within this fraction of the way to x* (the point is in x*'s Newton basin) ...
+HEADING_AGREEMENT = 0.1
+#: ... or within this (mass-weighted) distance of it: closer than the 1e-9 at which two
+#: packings' positions are called the same.
+HEADING_FLOOR = 1e-9
+
+
+@jit
+def _heads_to(pos, force, target, p, lam, vec, lam0):
+    """Whether Newton's step from ``pos`` (conservative forces ``force``) leads to ``target``:
+    in the stiff modes of D at ``target``, with ``q`` the mass-weighted displacement from it
+    and ``y = (v_k . M^(-1/2) F) / lambda_k`` the step, ``|q + y| <= HEADING_AGREEMENT |q|``
+    (or ``|q + y| <= HEADING_FLOOR``). Near ``target`` F = -H q to first order and ``q + y``
+    is of order ``|q|^2``; near another balanced point of the same network (a second minimum
+    on the far side of a saddle) the step leads there and ``|q + y|`` is about ``|q|``."""
+    mass = p.mass
+    n = pos.shape[0]
+    miss = 0.0
+    way = 0.0
+    for k in range(2 * n):
+        if lam[k] <= lam0:
+            continue
+        q = 0.0
+        f = 0.0
+        for a in range(2 * n):
+            w = math.sqrt(mass[a // 2])
+            q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
+            f += vec[a, k] * force[a // 2, a % 2] / w
+        y = f / lam[k]
+        miss += (q + y) * (q + y)
+        way += q * q
+    return miss <= HEADING_AGREEMENT * HEADING_AGREEMENT * way or miss <= HEADING_FLOOR ** 2
+
+
 @jit
 def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, damping):
     """Whether damped dynamics from (pos, vel) must end at ``target`` (Newton's balanced point).
@@ -292,63 +632,26 @@ def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, dampin
     covers what the harmonic picture leaves out (anharmonic terms of order |u| / r, Verlet's
     shadow energy). For one disk on the floor the bound is the exact amplitude of its bounce
     (``tests/test_engine.py``).
+
+    Built from :func:`_basin` (once per point) and :func:`_settles` (cheap, at every check
+    of the integrator).
     """
-    mass, diam = p.mass, p.diam
-    n = pos.shape[0]
-    lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, p, geometry, walls, gravity, damping))
-    lam0 = zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1])))
-    if lam[0] < -lam0:
+    basin = _basin(target, p, geometry, walls, gravity, damping)
+    if basin[0]:
         return False  # a saddle: no basin to settle in
-    energy = 0.0
-    drift2 = 0.0
-    for k in range(2 * n):
-        c = 0.0
-        q = 0.0
-        for a in range(2 * n):
-            w = math.sqrt(mass[a // 2])
-            c += vec[a, k] * w * vel[a // 2, a % 2]
-            q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
-        if lam[k] <= lam0:
-            drift2 += c * c
-        else:
-            energy += 0.5 * (c * c + lam[k] * q * q)
-    bounce = math.sqrt(2.0 * max(energy, 0.0))
-    slide = math.sqrt(drift2) * time_left
-    for i in range(n):
-        ai = 0.5 * diam[i]
-        wi = 1.0 / math.sqrt(mass[i])
-        for j in range(i + 1, n):
-            dx, dy = displacement(geometry, p.cell, target[i, 0], target[i, 1], target[j, 0],
-                                  target[j, 1])
-            r = math.sqrt(dx * dx + dy * dy)
-            nx = dx / r
-            ny = dy / r
-            wj = 1.0 / math.sqrt(mass[j])
-            stiff = 0.0
-            free = 0.0
-            for k in range(2 * n):
-                ak = nx * (vec[2 * i, k] * wi - vec[2 * j, k] * wj) + \
-                    ny * (vec[2 * i + 1, k] * wi - vec[2 * j + 1, k] * wj)
-                if lam[k] <= lam0:
-                    free += ak * ak
-                else:
-                    stiff += ak * ak / lam[k]
-            if not 2.0 * (bounce * math.sqrt(stiff) + slide * math.sqrt(free)) < \
-                    abs(r - ai - 0.5 * diam[j]):
+    return _settles(pos, vel, target, p, time_left, *basin[1:])
+
+
+@jit_borrowing
+def _same_network(pairs, wall, other_pairs, other_wall):
+    """Whether two overlap sets (:func:`_overlaps`' arrays) are the same."""
+    for i in range(pairs.shape[0]):
+        for j in range(i + 1, pairs.shape[1]):
+            if pairs[i, j] != other_pairs[i, j]:
                 return False
-        if walls:
-            for h, (axis, sign, _) in zip(wall_gaps(geometry, p.cell, target[i, 0], target[i, 1],
-                                                    0.0), wall_normals(geometry, p.cell)):
-                stiff = 0.0
-                free = 0.0
-                for k in range(2 * n):
-                    ak = sign * vec[2 * i + axis, k] * wi
-                    if lam[k] <= lam0:
-                        free += ak * ak
-                    else:
-                        stiff += ak * ak / lam[k]
-                if not 2.0 * (bounce * math.sqrt(stiff) + slide * math.sqrt(free)) < abs(h - ai):
-                    return False
+        for w in range(wall.shape[1]):
+            if wall[i, w] != other_wall[i, w]:
+                return False
     return True
 
 
@@ -363,12 +666,20 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
     balance (a saddle between a state and its mirror image) would otherwise be stopped on the
     saddle, where plain dynamics rolls off into a state. On failure ``pos`` is left as it was.
     ``minimum_only`` False leaves the curvature to the caller (the integrator's
-    :func:`_settles_at` looks at the same spectrum anyway).
+    :func:`_basin` looks at the same spectrum anyway).
+
+    Each iteration takes the minimum-norm solution of ``H dx = F`` (H over all overlaps, its
+    eigenvalues below ``NEWTON_RCOND`` times the largest left out, as least squares does: a
+    rattler's free directions get no step). H's eigendecomposition is kept from one iteration
+    to the next while the largest force falls by ``NEWTON_REFRESH`` or more (a chord step:
+    near the solution H changes by parts in 1e4 and each step still gains four digits), and
+    computed afresh when the force falls more slowly.
     """
     n = pos.shape[0]
     x = pos.copy()
     fc = np.empty((n, 2))
     hess = np.empty((2 * n, 2 * n))
+    step = np.empty(2 * n)
     pairs0 = np.zeros((n, n), dtype=np.bool_)
     n_walls = len(wall_normals(geometry, p.cell))
     wall0 = np.zeros((n, n_walls), dtype=np.bool_)
@@ -377,18 +688,36 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
     keep = np.ones(n, dtype=np.bool_)
     fmax = p.fmax
     _overlaps(x, p, pairs0, wall0, geometry, walls, gravity, damping)
+    worst = _conservative_forces(x, p, fc, geometry, walls, gravity, damping)
+    lam, vec = np.empty(2 * n), np.empty((2 * n, 2 * n))
+    cut = 0.0
+    fresh = True
     for _ in range(max_iter):
-        _hessian(x, p, 0.0, keep, hess, geometry, walls, gravity, damping)
-        _conservative_forces(x, p, fc, geometry, walls, gravity, damping)
-        step = np.linalg.lstsq(hess, fc.reshape(2 * n), -1.0)[0]
-        if not np.all(np.isfinite(step)) or np.max(np.abs(step)) > 0.05:
+        if fresh:
+            _hessian(x, p, 0.0, keep, hess, geometry, walls, gravity, damping)
+            lam, vec = np.linalg.eigh(hess)
+            cut = NEWTON_RCOND * max(abs(lam[0]), abs(lam[-1]))
+        step[:] = 0.0
+        for k in range(2 * n):
+            if abs(lam[k]) > cut:
+                c = 0.0
+                for a in range(2 * n):
+                    c += vec[a, k] * fc[a // 2, a % 2]
+                c /= lam[k]
+                for a in range(2 * n):
+                    step[a] += c * vec[a, k]
+        largest = 0.0
+        for a in range(2 * n):
+            largest = max(largest, abs(step[a]))
+        if not largest <= 0.05:  # also NaN
             return False
         for i in range(n):
             x[i, 0] += step[2 * i]
             x[i, 1] += step[2 * i + 1]
         _overlaps(x, p, pairs, wall, geometry, walls, gravity, damping)
-        if np.any(pairs != pairs0) or np.any(wall != wall0):
+        if not _same_network(pairs, wall, pairs0, wall0):
             return False
+        before = worst
         worst = _conservative_forces(x, p, fc, geometry, walls, gravity, damping)
         if worst < fmax * fmax:
             if minimum_only:
@@ -398,6 +727,7 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
                     return False
             pos[:, :] = x
             return True
+        fresh = not worst <= NEWTON_REFRESH * NEWTON_REFRESH * before
     return False
 
 
@@ -430,18 +760,44 @@ def _mechanical_energy(pos, vel, p, floor_y, geometry, walls, gravity, damping):
     return e
 
 
+@jit_borrowing
+def _advance(pos, vel, fc, ft, inv_m, p, dt, count, stop_force, geometry, walls, gravity,
+             damping):
+    """Up to ``count`` velocity Verlet steps in place; stops after the first step whose largest
+    conservative force is below ``p.fmax`` or ``stop_force``. Returns (steps, max |F|^2).
+
+    ``ft`` holds the total forces at the start (and at the end); the integrator's hot loop,
+    kept apart so that it compiles as tight as the step itself.
+    """
+    below = max(p.fmax, stop_force)
+    worst = np.inf
+    for step in range(1, count + 1):
+        _kick_drift(pos, vel, ft, inv_m, dt)
+        worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, damping)
+        _kick(vel, ft, inv_m, dt)
+        if worst < below * below:
+            return step, worst
+    return count, worst
+
+
 @jit
-def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_every, newton_iter,
-               geometry, walls, gravity, damping):
+def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_every, newton_every,
+               newton_iter, geometry, walls, gravity, damping):
     """Damped velocity Verlet from (pos, vel) until every conservative force is below p.fmax.
 
     ``pos`` and ``vel`` are updated in place. Once the largest force is below
-    ``newton_force`` (and at most every ``newton_every`` steps) Newton's method on the
-    current contact network is tried; the trajectory up to that point is the plain one.
-    Its result x* is taken only if it is a minimum (see :func:`_newton`) and the motion left
-    is too small to change the contact network before it dies out (:func:`_settles_at`), so
-    that plain dynamics could only end at x* too. Otherwise the dynamics goes on from where
-    it was, unchanged.
+    ``newton_force``, every ``check_every`` steps the contact network (the overlap set) is
+    looked at. When it is the one whose balanced point x* Newton's method found earlier, x* is
+    a minimum, and Newton's step from here still leads to x* (:func:`_heads_to`: not towards
+    another balanced point of the same network), the cheap test :func:`_settles` (x*'s basin,
+    :func:`_basin`, computed once) decides whether the motion left is too small to change the
+    network before it dies out, so that plain dynamics could only end at x*: then the trial
+    ends there. Otherwise, when the network was already there at the check before (it has
+    lasted ``check_every`` steps), Newton's method (:func:`_newton`) looks for its balanced
+    point: at once for a network not yet tried, and ``newton_every`` steps after the last try
+    for the same network (after a failure, a saddle, or an x* the motion no longer heads to).
+    A saddle x* is never taken. The trajectory up to the step that ends the trial is the plain
+    one.
     Returns (status, steps, max |F|^2): status CONVERGED, BUDGET or BLOWUP.
     """
     n = pos.shape[0]
@@ -452,23 +808,71 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_ev
     worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, damping)
     if worst < fmax * fmax:
         return CONVERGED, 0, worst
-    last_try = -newton_every
-    for step in range(1, max_steps + 1):
-        _kick_drift(pos, vel, ft, inv_m, dt)
-        worst = _forces(pos, vel, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, damping)
-        _kick(vel, ft, inv_m, dt)
+    n_walls = len(wall_normals(geometry, p.cell)) if walls else 0
+    # the network now, at the check before, at the last Newton try, and of the point x*
+    now = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
+    before = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
+    tried = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
+    solved = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
+    target = np.empty((n, 2))
+    have_before = have_tried = have_target = False
+    saddle = True
+    m = n * (n - 1) // 2 + n * n_walls
+    basin = (np.empty(2 * n), np.empty((2 * n, 2 * n)), 0.0, np.empty(m), np.empty(m),
+             np.empty(m), np.zeros(m, dtype=np.bool_), 0.0, 0.0)
+    last_try = 0
+    due = 0  # the first step at which the network may be looked at again
+    step = 0
+    while step < max_steps:
+        # plain steps up to the next event: the budget, an energy check, or (once a look is
+        # due) the first step whose largest force is below newton_force
+        count = min(max_steps - step, ENERGY_CHECK_EVERY - step % ENERGY_CHECK_EVERY)
+        if step + 1 < due:
+            done, worst = _advance(pos, vel, fc, ft, inv_m, p, dt, min(count, due - 1 - step),
+                                   0.0, geometry, walls, gravity, damping)
+        else:
+            done, worst = _advance(pos, vel, fc, ft, inv_m, p, dt, count, newton_force,
+                                   geometry, walls, gravity, damping)
+        step += done
         if worst < fmax * fmax:
             return CONVERGED, step, worst
-        if worst < newton_force * newton_force and step - last_try >= newton_every:
-            last_try = step
-            trial = pos.copy()
-            if _newton(trial, p, newton_iter, False, geometry, walls, gravity, damping) and \
-                    _settles_at(pos, vel, trial, p, (max_steps - step) * dt,
-                                geometry, walls, gravity, damping):
-                pos[:, :] = trial
-                vel[:, :] = 0.0
-                worst = _conservative_forces(pos, p, fc, geometry, walls, gravity, damping)
-                return CONVERGED, step, worst
+        if step >= due and worst < newton_force * newton_force:
+            due = step + check_every
+            _overlaps(pos, p, now[0], now[1], geometry, walls, gravity, damping)
+            if have_target and not saddle and _same_network(now[0], now[1], solved[0],
+                                                            solved[1]) and \
+                    _heads_to(pos, fc, target, p, basin[0], basin[1], basin[2]):
+                if _settles(pos, vel, target, p, (max_steps - step) * dt, *basin):
+                    pos[:, :] = target
+                    vel[:, :] = 0.0
+                    worst = _conservative_forces(pos, p, fc, geometry, walls, gravity, damping)
+                    return CONVERGED, step, worst
+            elif have_before and _same_network(now[0], now[1], before[0], before[1]) and (
+                    not have_tried or step - last_try >= newton_every
+                    or not _same_network(now[0], now[1], tried[0], tried[1])):
+                last_try = step
+                have_tried = True
+                tried[0][:, :] = now[0]
+                tried[1][:, :] = now[1]
+                trial = pos.copy()
+                if _newton(trial, p, newton_iter, False, geometry, walls, gravity, damping):
+                    target[:, :] = trial
+                    solved[0][:, :] = now[0]
+                    solved[1][:, :] = now[1]
+                    have_target = True
+                    found = _basin(target, p, geometry, walls, gravity, damping)
+                    saddle = found[0]
+                    basin = found[1:]
+                    if not saddle and _settles(pos, vel, target, p, (max_steps - step) * dt,
+                                               *basin):
+                        pos[:, :] = target
+                        vel[:, :] = 0.0
+                        worst = _conservative_forces(pos, p, fc, geometry, walls, gravity,
+                                                     damping)
+                        return CONVERGED, step, worst
+            before[0][:, :] = now[0]
+            before[1][:, :] = now[1]
+            have_before = True
         if step % ENERGY_CHECK_EVERY == 0:
             e = _mechanical_energy(pos, vel, p, 0.0, geometry, walls, gravity, damping)
             if not e <= energy_limit:
@@ -478,7 +882,7 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_ev
 
 @jit
 def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
-             newton_every, newton_iter, positions, converged, max_force, steps,
+             check_every, newton_every, newton_iter, positions, converged, max_force, steps,
              geometry, walls, gravity, damping):
     """Deposition trials ``trials`` of a campaign in one call: start, dynamics, result rows.
 
@@ -501,7 +905,8 @@ def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_
         e0 = _potential_energy(pos, p, 0.0, geometry, walls, gravity, damping)
         energy_limit = e0 + 0.5 * abs(e0) + 1e-9
         status, k, worst = _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force,
-                                      newton_every, newton_iter, geometry, walls, gravity, damping)
+                                      check_every, newton_every, newton_iter, geometry, walls,
+                                      gravity, damping)
         steps[row] = k
         if status == BLOWUP:
             return row
@@ -605,21 +1010,34 @@ def kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> SimpleN
         return _contact_list(pos, p, min_force, K, W, G, D)
 
     @jit
+    def stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight):
+        return _stability(pos, p, root_mass, gamma, contact_force, force_tolerance,
+                          rattler_weight, K, W, G, D)
+
+    @jit
+    def stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
+                        rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start,
+                        pairs, wall_start, wall):
+        return _stability_batch(positions, use, p, root_mass, gamma, contact_force,
+                                force_tolerance, rattler_weight, outcome, max_force, rattlers,
+                                eigenvalues, pair_start, pairs, wall_start, wall, K, W, G, D)
+
+    @jit
     def newton(pos, p, max_iter):
         return _newton(pos, p, max_iter, True, K, W, G, D)
 
     @jit
-    def integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_every,
-                  newton_iter):
-        return _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, newton_every,
-                          newton_iter, K, W, G, D)
+    def integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_every,
+                  newton_every, newton_iter):
+        return _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_every,
+                          newton_every, newton_iter, K, W, G, D)
 
     @jit
     def deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
-                newton_every, newton_iter, positions, converged, max_force, steps):
+                check_every, newton_every, newton_iter, positions, converged, max_force, steps):
         return _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps,
-                        newton_force, newton_every, newton_iter, positions, converged,
-                        max_force, steps, K, W, G, D)
+                        newton_force, check_every, newton_every, newton_iter, positions,
+                        converged, max_force, steps, K, W, G, D)
 
     @jit
     def vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase):
@@ -627,8 +1045,9 @@ def kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> SimpleN
 
     return SimpleNamespace(forces=forces, vibrate=vibrate, conservative_forces=conservative_forces,
                            potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
-                           contact_list=contact_list, newton=newton, integrate=integrate,
-                           deposit=deposit)
+                           contact_list=contact_list, stability=stability,
+                           stability_batch=stability_batch, newton=newton,
+                           integrate=integrate, deposit=deposit)
 
 
 def kernels_for(scene) -> SimpleNamespace:
@@ -644,10 +1063,15 @@ def kernels_for(scene) -> SimpleNamespace:
         ``forces(pos, vel, p, fc, ft)``, ``conservative_forces(pos, p, fc)``,
         ``potential_energy(pos, p)``, ``hessian(pos, p, min_force, keep, out)``,
         ``overlaps(pos, p, pairs, wall)``, ``contact_list(pos, p, min_force)``,
+        ``stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight)``
+        (the compiled MS test, :func:`_stability`), ``stability_batch(positions, use, p,
+        root_mass, gamma, contact_force, force_tolerance, rattler_weight, outcome, max_force,
+        rattlers, eigenvalues, pair_start, pairs, wall_start, wall)`` (that of a batch,
+        :func:`_stability_batch`),
         ``newton(pos, p, max_iter)``, ``integrate(pos, vel, p, dt, max_steps, energy_limit,
-        newton_force, newton_every, newton_iter)``, ``deposit(seed_words, trials, p, height,
-        max_attempts, dt, max_steps, newton_force, newton_every, newton_iter, positions,
-        converged, max_force, steps)`` (a batch of trials, :func:`_deposit`) and ``vibrate(pos,
+        newton_force, check_every, newton_every, newton_iter)``, ``deposit(seed_words, trials,
+        p, height, max_attempts, dt, max_steps, newton_force, check_every, newton_every,
+        newton_iter, positions, converged, max_force, steps)`` (a batch of trials, :func:`_deposit`) and ``vibrate(pos,
         vel, p, dt, n_steps, amplitude, omega, phase)``, where ``p`` is the scene's
         :class:`~._model.Params` (``scene.params``).
     """

@@ -2,13 +2,14 @@
 
 docs/model.md, section *Interactions*. Every kernel (forces, energy, Hessian, contact list, floor
 power) calls these small compiled functions, so a law exists in one place only. Each function
-keeps the floating-point expression the kernels always used (``(1.0 - r / s) / s`` and so on),
-so that results are bit-identical; LLVM inlines them. No fastmath.
+is one fixed floating-point expression (``(1.0 - r / s) / s`` and so on), so a kernel gives the
+same bits wherever it runs; LLVM inlines them. No fastmath.
 
 The laws, with ``r`` a centre distance, ``s = (d_i + d_j) / 2`` a contact distance, ``h`` the
 distance from a centre to a wall and ``a = d_i / 2`` a radius (units of docs/model.md, *Units*):
 
-* pair ``V = (1/2) (1 - r/s)^2`` for ``r < s``; force ``(1 - r/s) / s``, normal stiffness
+* pair ``V = (1/2) (1 - r/s)^2`` for ``r < s``; force ``(1 - r/s) / s`` (the force kernel
+  takes it as ``f / r = (1/r - 1/s) / s`` times the separation, :func:`pair_push`), normal stiffness
   ``1 / s^2`` and the stress term ``-f / r`` of the Hessian (a negative transverse stiffness);
 * wall ``V = (eps_w/2) (1 - h/a)^2`` for ``h < a``; force ``eps_w (1 - h/a) / a`` and normal
   stiffness ``eps_w / a^2`` (``4 eps_w / d_i^2``).
@@ -16,11 +17,12 @@ distance from a centre to a wall and ``a = d_i / 2`` a radius (units of docs/mod
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 
 from ._jit import jit
 
-__all__ = ["Params", "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress",
+__all__ = ["Params", "pair_touches", "pair_energy", "pair_force", "pair_push", "pair_stiffness", "pair_stress",
            "wall_energy", "wall_force", "wall_stiffness", "pair_compliance", "wall_compliance"]
 
 #: The numbers every kernel needs, in one bundle built once per scene (``Scene.params``):
@@ -49,6 +51,19 @@ def pair_energy(r, s):
 def pair_force(r, s):
     """Normal pair force ``(1 - r/s) / s = -dV/dr``, positive when pushing apart."""
     return (1.0 - r / s) / s
+
+
+@jit
+def pair_push(r2, s):
+    """``(f / r, 1 / r)`` of an overlapping pair at squared distance ``r2``: the force on disk i
+    is ``(f / r) (x_i - x_j)``, with ``f / r = (1/r - 1/s) / s`` (:func:`pair_force` over ``r``).
+
+    The force kernel's form: one square root and two divisions, where the unit normal and
+    :func:`pair_force` take four divisions (the same force to rounding).
+    """
+    inv_r = 1.0 / math.sqrt(r2)
+    inv_s = 1.0 / s
+    return (inv_r - inv_s) * inv_s, inv_r
 
 
 @jit

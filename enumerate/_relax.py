@@ -25,9 +25,12 @@ __all__ = ["Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials",
 #: within sampling error: the benchmark's time-step table (N = 5, 100,000 trials per dt) and
 #: its ``change`` runs (N = 5 and N = 7 against the engine at 1/20), README *Throughput*.
 TIME_STEP_FRACTION = 1.0 / 10.0
-#: Newton polish: tried once the largest force is below NEWTON_FORCE m_s g, every NEWTON_EVERY
-#: steps at most, with NEWTON_ITER iterations.
-NEWTON_FORCE = 1e-3
+#: Newton finish: once the largest force is below NEWTON_FORCE m_s g the contact network is
+#: looked at every NETWORK_CHECK_EVERY steps; Newton (NEWTON_ITER iterations) solves a network
+#: that has lasted from one check to the next, and retries one it failed on NEWTON_EVERY steps
+#: later.
+NEWTON_FORCE = 1e-2
+NETWORK_CHECK_EVERY = 20
 NEWTON_EVERY = 200
 NEWTON_ITER = 12
 #: Trials per compiled call of :func:`run_trials` (a whole batch runs without Python per trial;
@@ -152,9 +155,10 @@ def _check_positions(scene: Scene, positions) -> np.ndarray:
 
 
 def _newton_force(scene: Scene, protocol) -> float:
-    """The force below which the Newton finish is tried (0: never)."""
+    """The force below which the Newton finish is tried (0: never, as without damping)."""
     weight = scene.gravity if scene.has_gravity else 1.0
-    return NEWTON_FORCE * weight if protocol.newton else 0.0
+    # without damping nothing settles: the finish's energy argument does not hold
+    return NEWTON_FORCE * weight if protocol.newton and scene.damping > 0.0 else 0.0
 
 
 def _blowup(scene: Scene, dt: float, steps: int) -> TimeStepError:
@@ -174,7 +178,8 @@ def _integrate(scene: Scene, pos: np.ndarray, protocol, vel: np.ndarray | None =
     e0 += 0.5 * float(np.sum(params.mass[:, None] * vel * vel))
     energy_limit = e0 + 0.5 * abs(e0) + 1e-9
     status, steps, worst = k.integrate(pos, vel, params, dt, protocol.max_steps, energy_limit,
-                                       _newton_force(scene, protocol), NEWTON_EVERY, NEWTON_ITER)
+                                       _newton_force(scene, protocol), NETWORK_CHECK_EVERY,
+                                       NEWTON_EVERY, NEWTON_ITER)
     if status == BLOWUP:
         raise _blowup(scene, dt, steps)
     return Relaxed(pos, status == CONVERGED, int(steps), math.sqrt(worst))
@@ -273,8 +278,8 @@ def run_trials(scene: Scene, seed: int, trials, protocol: Deposition | None = No
     for a in range(0, t, DEPOSIT_CHUNK):  # compiled chunks; Ctrl-C is seen between them
         b = min(t, a + DEPOSIT_CHUNK)
         blown = deposit(words, idx[a:b], scene.params, scene.height, max_attempts, dt,
-                        protocol.max_steps, newton_force, NEWTON_EVERY, NEWTON_ITER,
-                        positions[a:b], converged[a:b], max_force[a:b], steps[a:b])
+                        protocol.max_steps, newton_force, NETWORK_CHECK_EVERY, NEWTON_EVERY,
+                        NEWTON_ITER, positions[a:b], converged[a:b], max_force[a:b], steps[a:b])
         if blown >= 0:
             raise _blowup(scene, dt, int(steps[a + blown]))
     return Trials(idx, positions, converged, max_force, steps)

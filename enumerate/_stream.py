@@ -19,6 +19,9 @@ A stream is a uint64 array ``(state_high, state_low, inc_high, inc_low)``.
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 from ._jit import jit, jit_borrowing
 
@@ -73,9 +76,23 @@ def _mix(x, y):
     return result ^ (result >> _S16)
 
 
+@intrinsic
+def _mulhi(typingctx, a, b):
+    """High 64 bits of the 128-bit product of two uint64 (one machine multiply: LLVM's i128)."""
+    if a != types.uint64 or b != types.uint64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        wide = ir.IntType(128)
+        product = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+        return builder.trunc(builder.lshr(product, ir.Constant(wide, 64)), ir.IntType(64))
+
+    return types.uint64(types.uint64, types.uint64), codegen
+
+
 @jit
-def _mulhi(a, b):
-    """High 64 bits of the 128-bit product of two uint64."""
+def _mulhi_by_halves(a, b):
+    """:func:`_mulhi` in 32-bit halves (the plain reference the tests hold it to)."""
     a_lo, a_hi = a & M32, a >> _S32
     b_lo, b_hi = b & M32, b >> _S32
     p0, p1, p2, p3 = a_lo * b_lo, a_lo * b_hi, a_hi * b_lo, a_hi * b_hi

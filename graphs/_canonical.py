@@ -110,8 +110,28 @@ def _key(sizes: list[int], edges) -> str:
         if k:
             coloring.append(set(range(start, start + k)))
         start += k
-    graph = pynauty.Graph(total, directed=False, adjacency_dict=adjacency, vertex_coloring=coloring)
+    graph = _Network(total, adjacency, coloring)
     return f"{key_algorithm()}:{text}:{pynauty.certificate(graph).hex()}"
+
+
+class _Network(pynauty.Graph):
+    """A pynauty graph of lists already known to be valid: ``_key`` builds them, so the copying
+    and checking of ``pynauty.Graph`` (about half of a key's time) are left out.
+
+    nauty reads four attributes of the graph (``number_of_vertices``, ``directed``,
+    ``adjacency_dict``, ``vertex_coloring``); they are set as pynauty's own setters would leave
+    them (a colouring of one class is no colouring). ``tests/test_graphs.py`` holds the
+    certificates to those of ``pynauty.Graph``.
+    """
+
+    adjacency_dict = None
+    vertex_coloring = None
+
+    def __init__(self, number_of_vertices: int, adjacency: dict, coloring: list):
+        self.number_of_vertices = number_of_vertices
+        self.directed = False
+        self.adjacency_dict = adjacency
+        self.vertex_coloring = coloring if len(coloring) > 1 else []
 
 
 def contacts_key(species, rattlers, pairs, walls, mirror: bool = True,

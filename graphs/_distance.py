@@ -12,7 +12,7 @@ from mspackings.stability import analyze
 
 from ._fast import row_minimum
 
-__all__ = ["distance", "nearest", "SAME_MICROSTATE"]
+__all__ = ["distance", "distance_from", "nearest", "SAME_MICROSTATE"]
 
 #: Delta R* of docs/model.md: two packings closer than this are one microstate.
 SAME_MICROSTATE = 0.01
@@ -111,6 +111,41 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
     if np.any(np.bincount(species[ra], minlength=2) != np.bincount(species[rb], minlength=2)):
         return math.inf
     return math.sqrt(_squared_min(scene, a, b, ra, rb, mirror))
+
+
+def distance_from(scene: Scene, a, *, rattlers_a=None, mirror: bool = True):
+    """Delta R from one packing to many: ``f(b, rattlers_b)`` is ``distance(scene, a, b,
+    rattlers_a=rattlers_a, rattlers_b=rattlers_b, mirror=mirror)``, with ``a``'s checks and
+    arrays made once (a catalog compares every trial with its state's first packing).
+
+    Examples
+    --------
+    >>> from mspackings.enumerate import Scene
+    >>> scene = Scene(n=2, width=3.0, ratio=1.0)
+    >>> none = [False, False]
+    >>> f = distance_from(scene, [[0.5, 0.5], [2.0, 0.5]], rattlers_a=none, mirror=False)
+    >>> round(f([[2.0, 0.5], [0.5, 0.6]], none), 12)
+    0.1
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.shape != (scene.n, 2):
+        raise ValueError(f"a must have shape ({scene.n}, 2), got {a.shape}")
+    ra = _rattlers(scene, a, rattlers_a)
+    species = scene.species
+    large = int(species[ra].sum())
+    small = int(ra.sum()) - large
+
+    def f(b, rattlers_b=None) -> float:
+        b = np.ascontiguousarray(b, dtype=np.float64)
+        if b.shape != (scene.n, 2):
+            raise ValueError(f"b must have shape ({scene.n}, 2), got {b.shape}")
+        rb = _rattlers(scene, b, rattlers_b)
+        b_large = int(species[rb].sum())
+        if b_large != large or int(rb.sum()) - b_large != small:
+            return math.inf
+        return math.sqrt(_squared_min(scene, a, b, ra, rb, mirror))
+
+    return f
 
 
 def nearest(scene: Scene, packing, packings, k: int = 2, *, rattlers=None, rattlers_of=None,

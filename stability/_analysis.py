@@ -11,7 +11,8 @@ from scipy.sparse.csgraph import connected_components
 from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, kernels_for,
                                   zero_tolerance)
 
-__all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "zero_tolerance",
+__all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "analyze_batch",
+           "Analyses", "zero_tolerance",
            "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK"]
 
 #: A disk with fewer than three contacts is a rattler when its weight in the zero modes exceeds this.
@@ -23,6 +24,8 @@ NOT_BALANCED = "not force-balanced"
 NEGATIVE = "negative eigenvalue"
 ZERO_MODE = "non-rattler zero mode"
 NO_DISK = "no non-rattler left"
+#: The compiled MS test's outcome codes (``enumerate``'s kernels) as reasons.
+_OUTCOMES = (None, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK)
 
 
 def _positions(scene: Scene, positions) -> np.ndarray:
@@ -70,7 +73,7 @@ def dynamical_matrix(scene: Scene, positions, *, contact_force: float | None = N
     With ``rattlers``, the contacts of those disks are left out (see :func:`hessian`).
     """
     h = hessian(scene, positions, contact_force=contact_force, rattlers=rattlers)
-    w = np.repeat(scene.masses ** -0.5, 2)
+    w = _root_masses(scene)
     return h * np.outer(w, w)
 
 
@@ -138,6 +141,49 @@ class Analysis:
         pairs = {(int(i), int(j)) for i, j in self.pair_contacts if not (r[i] or r[j])}
         names = self.wall_names
         return frozenset(pairs | {(int(i), names[w]) for i, w in self.wall_contacts if not r[i]})
+
+
+@dataclass(frozen=True)
+class Analyses:
+    """The stability of a batch of relaxed packings (:func:`analyze_batch`): row b holds what
+    :func:`analyze` gives for packing b, for the rows analysed.
+
+    Attributes
+    ----------
+    analyzed, stable : numpy.ndarray
+        (B,) bool: the rows analysed, and those that are MS.
+    rattlers : numpy.ndarray
+        (B, n) bool.
+    eigenvalues : numpy.ndarray
+        (B, 2n) ascending eigenvalues of D over the non-rattlers, NaN-padded (all NaN where
+        there is no spectrum).
+    max_force : numpy.ndarray
+        (B,) largest net force (NaN in rows not analysed).
+    reasons : tuple
+        (B,) why a row is not MS (the strings of :class:`Analysis`), ``None`` where it is or
+        where the row was not analysed.
+    pair_start, pairs, wall_start, walls : numpy.ndarray
+        The contacts of row b are ``pairs[pair_start[b]:pair_start[b + 1]]`` and
+        ``walls[wall_start[b]:wall_start[b + 1]]`` (as :func:`contacts` gives them).
+    wall_names : tuple of str
+    """
+
+    analyzed: np.ndarray
+    stable: np.ndarray
+    rattlers: np.ndarray
+    eigenvalues: np.ndarray
+    max_force: np.ndarray
+    reasons: tuple
+    pair_start: np.ndarray
+    pairs: np.ndarray
+    wall_start: np.ndarray
+    walls: np.ndarray
+    wall_names: tuple
+
+    def contacts(self, row: int) -> tuple[np.ndarray, np.ndarray]:
+        """(pairs, walls) of row ``row``."""
+        return (self.pairs[self.pair_start[row]:self.pair_start[row + 1]],
+                self.walls[self.wall_start[row]:self.wall_start[row + 1]])
 
 
 def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
@@ -208,6 +254,87 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
         rattler[new] = True
 
 
+def _compiled_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analysis:
+    """:func:`analyze` by the compiled MS test (``kernels_for(scene).stability``), for boundaries
+    without trivial zero modes; :func:`_numpy_analysis` is its reference (tests)."""
+    tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+    outcome, worst, pairs, walls, rattler, lam = kernels_for(scene).stability(
+        pos, scene.params, _root_masses(scene), float(scene.gamma),
+        _contact_force(scene, contact_force), tol, RATTLER_WEIGHT)
+    return Analysis(outcome == 0, rattler, lam, pairs, walls, _OUTCOMES[outcome], worst,
+                    scene.cell.walls)
+
+
+def _root_masses(scene: Scene) -> np.ndarray:
+    return np.repeat(scene.masses ** -0.5, 2)
+
+
+def analyze_batch(scene: Scene, positions, use=None, *, contact_force: float | None = None,
+                  force_tolerance: float | None = None) -> Analyses:
+    """:func:`analyze` of a batch of packings in one compiled call (boundaries without trivial
+    zero modes; others row by row).
+
+    Parameters
+    ----------
+    scene : Scene
+    positions : array_like
+        (B, n, 2) relaxed positions.
+    use : array_like of bool, optional
+        (B,) rows to analyse (default all); the others are left out (e.g. unconverged trials,
+        whose positions may be NaN).
+    contact_force, force_tolerance : float, optional
+        As for :func:`analyze`.
+
+    Returns
+    -------
+    Analyses
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[1:] != (scene.n, 2):
+        raise ValueError(f"positions must have shape (B, {scene.n}, 2), got {pos.shape}")
+    b, n = pos.shape[0], scene.n
+    use = np.ones(b, dtype=bool) if use is None else np.asarray(use, dtype=bool)
+    if use.shape != (b,):
+        raise ValueError(f"use must have shape ({b},), got {use.shape}")
+    if not np.all(np.isfinite(pos[use])):
+        raise ValueError("positions must be finite in the rows used")
+    n_walls = len(scene.cell.walls) if scene.has_walls else 0
+    outcome = np.full(b, -1, dtype=np.int64)
+    max_force = np.full(b, np.nan)
+    rattlers = np.zeros((b, n), dtype=bool)
+    eigenvalues = np.full((b, 2 * n), np.nan)
+    pair_start = np.zeros(b + 1, dtype=np.int64)
+    wall_start = np.zeros(b + 1, dtype=np.int64)
+    if not scene.cell.zero_modes:
+        pairs = np.empty((b * (n * (n - 1) // 2), 2), dtype=np.int64)
+        walls = np.empty((b * n * n_walls, 2), dtype=np.int64)
+        tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+        used_pairs, used_walls = kernels_for(scene).stability_batch(
+            pos, use, scene.params, _root_masses(scene), float(scene.gamma),
+            _contact_force(scene, contact_force), tol, RATTLER_WEIGHT, outcome, max_force,
+            rattlers, eigenvalues, pair_start, pairs, wall_start, walls)
+        pairs, walls = pairs[:used_pairs], walls[:used_walls]
+        reasons = tuple(_OUTCOMES[c] if c >= 0 else None for c in outcome)
+    else:
+        found = [_numpy_analysis(scene, pos[row], contact_force, force_tolerance)
+                 if use[row] else None for row in range(b)]
+        for row, a in enumerate(found):
+            pair_start[row + 1] = pair_start[row] + (len(a.pair_contacts) if a else 0)
+            wall_start[row + 1] = wall_start[row] + (len(a.wall_contacts) if a else 0)
+            if a is None:
+                continue
+            outcome[row] = 0 if a.stable else 1
+            max_force[row] = a.max_force
+            rattlers[row] = a.rattlers
+            eigenvalues[row, :a.eigenvalues.size] = a.eigenvalues
+        pairs = np.concatenate([a.pair_contacts for a in found if a] or [np.zeros((0, 2), int)])
+        walls = np.concatenate([a.wall_contacts for a in found if a] or [np.zeros((0, 2), int)])
+        reasons = tuple(a.reason if a else None for a in found)
+    return Analyses(use.copy(), outcome == 0, rattlers, eigenvalues, max_force, reasons,
+                    pair_start, pairs.reshape(-1, 2), wall_start, walls.reshape(-1, 2),
+                    scene.cell.walls)
+
+
 def analyze(scene: Scene, positions, *, contact_force: float | None = None,
             force_tolerance: float | None = None) -> Analysis:
     """Decide whether a relaxed packing is mechanically stable and give its spectrum.
@@ -243,6 +370,13 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     (False, 'no non-rattler left', [True])
     """
     pos = _positions(scene, positions)
+    if not scene.cell.zero_modes:
+        return _compiled_analysis(scene, pos, contact_force, force_tolerance)
+    return _numpy_analysis(scene, pos, contact_force, force_tolerance)
+
+
+def _numpy_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analysis:
+    """:func:`analyze` in NumPy, round by round; any boundary (its trivial modes discounted)."""
     names = scene.cell.walls
     fc = np.empty_like(pos)
     worst = float(np.sqrt(kernels_for(scene).conservative_forces(pos, scene.params, fc)))

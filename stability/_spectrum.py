@@ -6,6 +6,8 @@ import bisect
 
 import numpy as np
 
+from mspackings.enumerate import jit
+
 __all__ = ["same_spectrum", "SpectrumIndex", "SPECTRUM_TOLERANCE"]
 
 #: Absolute tolerance on each sorted eigenvalue, eps / (m_s sigma_s^2); independent of gamma.
@@ -66,6 +68,7 @@ class SpectrumIndex:
         self.tol = float(tol)
         self._buckets: dict[int, tuple[list, list]] = {}
         self._spectra: list[np.ndarray] = []
+        self._arrays: dict[int, tuple] = {}  # a bucket as arrays, for find (rebuilt on add)
 
     def __len__(self) -> int:
         return len(self._spectra)
@@ -80,12 +83,23 @@ class SpectrumIndex:
         state = len(self._spectra)
         ids.insert(at, state)
         self._spectra.append(lam)
+        self._arrays.pop(lam.size, None)
         return state
 
     def find(self, spectrum) -> int:
-        """The lowest-numbered state whose spectrum matches, or -1."""
-        found = self.matches(spectrum)
-        return found[0] if found else -1
+        """The lowest-numbered state whose spectrum matches, or -1 (``matches(spectrum)[0]``,
+        in one compiled scan of the bucket's window)."""
+        lam = np.sort(_as_spectrum(spectrum))
+        bucket = self._buckets.get(lam.size)
+        if bucket is None:
+            return -1
+        arrays = self._arrays.get(lam.size)
+        if arrays is None:
+            keys, ids = bucket
+            arrays = (np.array(keys), np.array(ids, dtype=np.int64),
+                      np.array([self._spectra[i] for i in ids]).reshape(len(ids), lam.size))
+            self._arrays[lam.size] = arrays
+        return int(_first_match(*arrays, lam, self.tol))
 
     def matches(self, spectrum) -> list[int]:
         """Every state whose spectrum matches, lowest-numbered first.
@@ -104,3 +118,28 @@ class SpectrumIndex:
         hi = bisect.bisect_right(keys, key + width)
         return sorted(state for state in ids[lo:hi]
                       if np.all(np.abs(self._spectra[state] - lam) < self.tol))
+
+
+@jit
+def _first_match(keys, ids, spectra, lam, tol):
+    """The lowest id among ``spectra`` rows (sorted by their sums ``keys``) within ``tol`` of
+    ``lam`` eigenvalue by eigenvalue, or -1: only the rows whose sum lies within
+    ``len * tol`` of ``lam``'s can match."""
+    total = 0.0
+    for x in lam:
+        total += x
+    width = lam.shape[0] * tol
+    lo = np.searchsorted(keys, total - width, side="left")
+    hi = np.searchsorted(keys, total + width, side="right")
+    best = -1
+    for row in range(lo, hi):
+        if best >= 0 and ids[row] > best:
+            continue
+        same = True
+        for k in range(lam.shape[0]):
+            if not abs(spectra[row, k] - lam[k]) < tol:
+                same = False
+                break
+        if same:
+            best = ids[row]
+    return best

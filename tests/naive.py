@@ -90,6 +90,52 @@ def one_by_one_start(rng, diam, width, height):
     return pos
 
 
+def rejection_starts(rng, diam, width, height, m, chunk=200_000):
+    """``m`` starts by whole-configuration rejection, literally, vectorised over ``chunk``
+    candidate configurations at a time."""
+    a = np.asarray(diam) / 2
+    i, j = np.triu_indices(len(a), 1)
+    found, count = [], 0
+    while count < m:
+        x = a + (width - 2 * a) * rng.random((chunk, len(a)))
+        y = a + (height - 2 * a) * rng.random((chunk, len(a)))
+        ok = ((x[:, i] - x[:, j]) ** 2 + (y[:, i] - y[:, j]) ** 2 >= (a[i] + a[j]) ** 2).all(axis=1)
+        found.append(np.stack([x[ok], y[ok]], axis=2))
+        count += int(ok.sum())
+    return np.concatenate(found)[:m]
+
+
+def keep_half_starts(rng, diam, width, height, m, first):
+    """A biased block sampler: the disks ``first`` are drawn apart once and kept, the others
+    re-drawn until they fit among them (starting over only when 100,000 tries fail)."""
+    a = np.asarray(diam) / 2
+    n = len(a)
+    kept = np.asarray(first)
+    rest = np.array([k for k in range(n) if k not in set(first)])
+    i, j = np.triu_indices(n, 1)
+    out = []
+    while len(out) < m:
+        while True:
+            px = a[kept] + (width - 2 * a[kept]) * rng.random(kept.size)
+            py = a[kept] + (height - 2 * a[kept]) * rng.random(kept.size)
+            if all(math.hypot(px[u] - px[v], py[u] - py[v]) >= a[kept[u]] + a[kept[v]]
+                   for u, v in itertools.combinations(range(kept.size), 2)):
+                break
+        for _ in range(25):
+            x = np.empty((4000, n))
+            y = np.empty((4000, n))
+            x[:, kept], y[:, kept] = px, py
+            x[:, rest] = a[rest] + (width - 2 * a[rest]) * rng.random((4000, rest.size))
+            y[:, rest] = a[rest] + (height - 2 * a[rest]) * rng.random((4000, rest.size))
+            ok = ((x[:, i] - x[:, j]) ** 2 + (y[:, i] - y[:, j]) ** 2 >= (a[i] + a[j]) ** 2).all(
+                axis=1)
+            if ok.any():
+                k = int(np.argmax(ok))
+                out.append(np.stack([x[k], y[k]], axis=1))
+                break
+    return np.array(out)
+
+
 def brute_distance(pos_a, pos_b, species, width, mirror=True):
     """Delta R by trying every permutation within species (and the mirror image)."""
     pos_a, pos_b = np.asarray(pos_a), np.asarray(pos_b)

@@ -9,11 +9,12 @@ change must come with its own statistical test and a new digest, argued in its c
 
 History: the first digests were computed at commit b859972, before the architecture change of
 issue 12, and held through it (commits 2e9ebcc and 074ab17, the boundary as one module). The
-present ones are of the faster engine of issue 13 (the settling test per gap, dt = 1/10 of the
-shortest contact period), whose state distribution equals the old engine's within sampling
-error: ``python -m mspackings.workflows.bench change --before DIR`` with DIR holding 074ab17's
-``enumerate/``, N = 5 (150,000 trials each) p = 0.95, N = 7 (100,000 each) p = 0.35 (README,
-*Throughput*).
+second set was of issue 13's first faster engine (ef96e70: the settling test per gap, dt = 1/10
+of the shortest contact period). The present ones are of its second (the two-block start
+sampler, the force kernel's f/r form, the Newton finish looking at the network every 20 steps
+with free slides not held against the time left), whose state distribution equals 400d3fd's
+within sampling error: ``python -m mspackings.workflows.bench change --before DIR`` with DIR
+holding 400d3fd's ``enumerate/`` (README, *Throughput*).
 
 Floating point: the kernels use no fastmath and no parallel reductions, and NumPy's generators
 are bit-reproducible, so the digests hold on any x86-64 host with the pinned dependencies
@@ -34,13 +35,13 @@ N7 = Scene(n=7, width=4.25314, height=4.25314)
 #: (scene, trials or None for the whole saturated campaign) -> sha256 of the store
 DIGESTS = {
     ("n4", 4000):
-        "0f3886d813a511f82429f821ca03a48d2f8e5538bf547d97a12747ce94e57020",
+        "8fbec95dfcff870eca280a4e6ebb8f023cf2a4f8e2de350e83bfe7a5c342c8d3",
     ("n7", 1000):
-        "db665e45f259f138d5ec75a45d500f4e2ff95bdcd415d97e143fc3c8b8489d59",
+        "e8849d98a841c65894782f516d4d066847d0fdf6f4ed84906c79939ce884feac",
     ("n4", None):
-        "fc3cf5b4d41a24d9f924a42d52f5a26db17bb1262b2527aa22aaca494f008599",
+        "7886a9f7ce00a3e7beaa6b5f48d521267e40785bdd3b1133f41ba1d97a48b66a",
     ("n7", 20000):
-        "c470935abf764b4bb28b0ed8b50a0a4ad9ca956792f22f90590aac32985aa658",
+        "dbcda29aa4b84783e88576c87b6c7b41624ed1bcf8def070f98d2136091447e8",
 }
 
 

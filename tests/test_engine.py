@@ -10,7 +10,8 @@ import pytest
 from scipy import stats
 
 from mspackings.enumerate import (Deposition, Scene, StartError, TimeStepError, acceptance_rate,
-                                  fmax_floor, random_start, relax, run_trials, time_step, trial_rng)
+                                  fmax_floor, kernels_for, random_start, relax, run_trials,
+                                  time_step, trial_rng)
 from mspackings.enumerate import _kernels
 from mspackings.enumerate import Params, Walls
 from mspackings.enumerate._kernels import BUDGET, kernels
@@ -120,7 +121,7 @@ def test_energy_is_conserved_without_damping_to_second_order_in_dt():
         e0 = k.potential_energy(pos, p)
         worst, lowest = 0.0, np.inf
         for _ in range(int(round(30 / dt))):  # falls and collisions, before chaos sets in
-            status, _, _ = k.integrate(pos, vel, p, dt, 1, 1e9, 0.0, 1, 1)
+            status, _, _ = k.integrate(pos, vel, p, dt, 1, 1e9, 0.0, 1, 1, 1)
             assert status == BUDGET
             e = k.potential_energy(pos, p) + 0.5 * np.sum(m[:, None] * vel**2)
             worst = max(worst, abs(e - e0) / e0)
@@ -207,6 +208,35 @@ def test_start_sampler_matches_whole_configuration_rejection():
                        for _ in range(m)])
     assert stats.ks_2samp(ours, literal).pvalue > 1e-3
     assert stats.ks_2samp(biased, literal).pvalue < 1e-3  # the test has the power to fail
+
+
+def test_two_block_start_matches_whole_configuration_rejection():
+    """The two-block sampler against the literal method where the blocks matter: N = 5, its two
+    large disks one block and the three small ones the other, in a box where fewer than 1 in
+    1000 whole configurations fit. Sampling error alone: every p-value is uniform; 1e-3 is the
+    level. Keeping the first block and re-drawing only the second is biased and told apart."""
+    scene = Scene(n=5, width=2.65, height=4.6)
+    d = scene.diameters
+    large = np.flatnonzero(d > 1.0)
+    assert large.size == 2
+    m = 2000
+
+    def closest_large_small(p):  # how the blocks sit together
+        small = np.flatnonzero(d == 1.0)
+        return np.linalg.norm(p[:, large][:, :, None] - p[:, small][:, None], axis=3).min(
+            axis=(1, 2))
+
+    def large_pair(p):  # how a block sits in itself
+        return np.linalg.norm(p[:, large[0]] - p[:, large[1]], axis=1)
+
+    ours = np.array([random_start(scene, trial_rng(5, k)) for k in range(m)])
+    literal = naive.rejection_starts(np.random.default_rng(99), d, scene.width, scene.height, m)
+    biased = naive.keep_half_starts(np.random.default_rng(7), d, scene.width, scene.height, m,
+                                    list(large))
+    for stat in (closest_large_small, large_pair):
+        assert stats.ks_2samp(stat(ours), stat(literal)).pvalue > 1e-3
+    # the test has the power to fail
+    assert stats.ks_2samp(closest_large_small(biased), closest_large_small(literal)).pvalue < 1e-3
 
 
 def test_acceptance_rate_and_cap():
@@ -345,6 +375,76 @@ def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
     slide = 0.5 / (2 * 100.0)  # reaches half the wall gap in t = 100
     for t, expected in ((90.0, True), (110.0, False)):
         assert settles_at(rest, np.array([[slide, 0.0]]), rest, scene.params, t) is expected
+
+
+def test_a_free_slider_is_not_held_against_the_time_left():
+    # a lone disk on the floor sliding at v: it touches nothing but the floor, so its x is a
+    # free slide. With energy E = v^2/2 its floor gap moves by at most sqrt(2E)/sqrt(8) and it
+    # overlaps anything it runs into by at most sqrt(2E) a/sqrt(eps_w): the slide needs no time
+    # bound when the gaps hold (twice) and its slack along x exceeds four times that overlap.
+    # In a cell barely wider than the disk the slack is too small: the time bound applies again.
+    scene = Scene(n=1, width=2.0)
+    g = scene.gravity
+    rest = np.array([[1.0, 0.5 - g / 8]])
+    key = scene.cell.kernel_key
+
+    @numba.njit
+    def settles_at(pos, vel, target, p, time_left):
+        return _kernels._settles_at(pos, vel, target, p, time_left, key, True, True, True)
+
+    floor_limit = math.sqrt(8.0) * g / 16  # 2 v / sqrt(8) < g / 8
+    for v, expected in ((0.95 * floor_limit, True), (1.05 * floor_limit, False)):
+        assert settles_at(rest, np.array([[v, 0.0]]), rest, scene.params, 1e9) is expected
+    v = 1e-5
+    reach = 0.5 / math.sqrt(scene.wall_energy)
+    for slack, expected in ((5 * reach * v, True), (3 * reach * v, False)):
+        narrow = Scene(n=1, width=1.0 + slack)
+        at = np.array([[0.5 * narrow.width, 0.5 - g / 8]])
+        assert settles_at(at, np.array([[v, 0.0]]), at, narrow.params, 1e9) is expected
+        assert settles_at(at, np.array([[v, 0.0]]), at, narrow.params, 0.0)  # no time: no slide
+
+
+@pytest.mark.parametrize("trial", [14, 130])
+def test_trials_with_a_sliding_rattler_end_as_plain_md_does(trial):
+    # seed 2009, N = 7: a rattler slides on the floor while the rest settles; the finish takes
+    # the packing long before plain MD (whose rattler ends wherever it has slid to) stops
+    from mspackings.stability import analyze
+    scene = Scene(**N7)
+    fast = run_trials(scene, 2009, [trial])
+    slow = run_trials(scene, 2009, [trial], Deposition(newton=False))
+    a, b = analyze(scene, fast.positions[0]), analyze(scene, slow.positions[0])
+    assert a.n_rattlers > 0 and np.array_equal(a.rattlers, b.rattlers)
+    assert a.contact_set() == b.contact_set()
+    # two balanced points of one network, each below fmax = 1e-14, differ by about
+    # fmax / lambda_min (the softest stiff eigenvalue, about 1e-4): 1e-10; 1e-9 is the
+    # agreement the benchmark asks of every trial
+    assert np.abs(fast.positions[0] - slow.positions[0])[~a.rattlers].max() <= 1e-9
+    assert 2 * fast.steps[0] < slow.steps[0]
+
+
+def test_chunked_integrator_steps_as_one_plain_loop():
+    # the integrator advances in compiled chunks between its checks: the trajectory must be
+    # that of one velocity Verlet loop over the same force kernel, bit for bit
+    scene = Scene(**N7)
+    k, p = kernels_for(scene), scene.params
+    dt = time_step(scene)
+    start = run_trials(scene, 5, [0], Deposition(max_steps=1)).positions[0]
+    pos, vel = start.copy(), np.zeros_like(start)
+    # the network is looked at every 20 steps (newton_force infinite) and Newton, given no
+    # iteration, always fails: the looks and their chunks must leave the trajectory alone
+    status, steps, _ = k.integrate(pos, vel, p, dt, 2500, 1e9, np.inf, 20, 200, 0)
+    assert (status, steps) == (BUDGET, 2500)
+    x, v = start.copy(), np.zeros_like(start)
+    fc, ft = np.empty_like(x), np.empty_like(x)
+    k.forces(x, v, p, fc, ft)
+    inv_m = 1.0 / p.mass[:, None]
+    for _ in range(2500):
+        v += 0.5 * dt * ft * inv_m
+        x += dt * v
+        k.forces(x, v, p, fc, ft)
+        v += 0.5 * dt * ft * inv_m
+    np.testing.assert_array_equal(pos, x)
+    np.testing.assert_array_equal(vel, v)
 
 
 @pytest.mark.parametrize("trial", [406, 1098, 2930])

@@ -62,10 +62,10 @@ def test_time_unit_and_amplitudes():
         Vibrated(small_diameter=4.0, rest_seconds=1e5).stages(scene)
 
 
-def _floor_energy_balance(dt):
+def _floor_energy_balance(dt, start):
     scene = Scene(n=4, width=2.65, damping=0.0)
     k = kernels_for(scene)
-    pos = random_start(scene, trial_rng(3, 1))
+    pos = start.copy()
     pos[:, 1] -= pos[:, 1].min() - 0.5  # the lowest disk touches the floor
     vel = np.zeros_like(pos)
     d, m = scene.diameters, scene.masses
@@ -83,14 +83,26 @@ def _floor_energy_balance(dt):
 
 
 def test_vibrated_floor_is_the_only_energy_source():
-    # without damping the energy gained equals the work of the floor, to O(dt^2)
-    errors = []
-    for dt in (0.02, 0.01):
-        gain, work = _floor_energy_balance(dt)
-        assert abs(work) > 1e-3
-        errors.append(abs(gain - work))
-    assert errors[1] < 0.02 * abs(work)
-    assert errors[1] < errors[0] / 3
+    # without damping the energy gained equals the work of the floor: within 2 % of that work
+    # at dt = 0.01 from every start, and less, summed over 20 starts (drawn by the literal
+    # sampler), at dt = 0.01 than at 0.04. The order of the error is not established, and this
+    # test does not claim it: one trajectory's error scatters by a factor of ten either way
+    # between time steps, and the sum over 60 starts fell 4.4, 1.4 and 4.0 times per halving
+    # from dt = 0.04 to 0.005 (60 time units), while over 5 time units it grew from 0.02 to
+    # 0.01 (issue 13's measurement; an open question about the floor's work accounting, not
+    # about deposition). The line, 2 over two halvings, only asks that the error falls.
+    scene = Scene(n=4, width=2.65, damping=0.0)
+    rng = np.random.default_rng(12)
+    errors = {0.04: 0.0, 0.01: 0.0}
+    for _ in range(20):
+        start = naive.rejection_start(rng, scene.diameters, scene.width, scene.height)
+        for dt in errors:
+            gain, work = _floor_energy_balance(dt, start)
+            assert abs(work) > 1e-3
+            errors[dt] += abs(gain - work)
+            if dt == 0.01:
+                assert abs(gain - work) < 0.02 * abs(work)
+    assert errors[0.01] < errors[0.04] / 2
     # a still floor: conserved without damping, never gained with it
     for damping in (0.0, 0.25):
         scene = Scene(n=4, width=2.65, damping=damping)

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene, relax, run_trials
-from mspackings.graphs import (canonical_key, contact_network, distance, find_motif,
-                               group_by_network, nearest, network_statistics, parse_motif,
-                               statistics_table)
+from mspackings.graphs import (canonical_key, contact_network, distance, distance_from,
+                               find_motif, group_by_network, nearest, network_statistics,
+                               parse_motif, statistics_table)
 from mspackings.stability import analyze
 
 
@@ -84,6 +84,25 @@ def test_keys_are_exact_against_brute_force_isomorphism(rng):
     small = [(g, k) for g, k in graphs if g.number_of_nodes() <= 7]
     for (a, ka), (b, kb) in itertools.combinations(small[:120], 2):
         assert (ka == kb) == _iso(a, b)
+
+
+def test_unchecked_graph_gives_pynautys_certificates(rng):
+    # _key hands nauty its lists without pynauty.Graph's copying and checks: the certificate
+    # must be the one the checked graph gives, colourings of one class included
+    import pynauty
+    from mspackings.graphs._canonical import _Network
+    for _ in range(500):
+        n = int(rng.integers(1, 14))
+        adjacency = {v: [] for v in range(n)}
+        for u, v in itertools.combinations(range(n), 2):
+            if rng.random() < 0.3:
+                adjacency[u].append(v)
+        cuts = sorted({0, n, *rng.integers(0, n + 1, size=int(rng.integers(0, 4))).tolist()})
+        coloring = [set(range(a, b)) for a, b in zip(cuts, cuts[1:]) if b > a]
+        checked = pynauty.Graph(n, directed=False, adjacency_dict=adjacency,
+                                vertex_coloring=coloring)
+        assert pynauty.certificate(_Network(n, adjacency, coloring)) == \
+            pynauty.certificate(checked)
 
 
 def test_weisfeiler_lehman_collisions_get_different_keys():
@@ -201,6 +220,7 @@ def test_distance_against_brute_force_permutations(rng):
                 got = distance(scene, a, b, rattlers_a=none, rattlers_b=none, mirror=mirror)
                 ref = naive.brute_distance(a, b, scene.species, scene.width, mirror=mirror)
                 assert got == pytest.approx(ref, rel=1e-12, abs=1e-14)
+                assert distance_from(scene, a, rattlers_a=none, mirror=mirror)(b, none) == got
 
 
 def test_distance_is_infinite_when_rattlers_differ_and_symmetric(rng):
@@ -212,6 +232,9 @@ def test_distance_is_infinite_when_rattlers_differ_and_symmetric(rng):
     assert math.isfinite(distance(scene, a, b, rattlers_a=ra, rattlers_b=rb))
     rc = np.array([False, False, True, False])  # a large disk rattles instead
     assert distance(scene, a, b, rattlers_a=ra, rattlers_b=rc) == math.inf
+    from_a = distance_from(scene, a, rattlers_a=ra)
+    assert from_a(b, rc) == math.inf and from_a(b, rb) == distance(scene, a, b, rattlers_a=ra,
+                                                                   rattlers_b=rb)
     d1 = distance(scene, a, b, rattlers_a=ra, rattlers_b=rb)
     d2 = distance(scene, b, a, rattlers_a=rb, rattlers_b=ra)
     assert d1 == pytest.approx(d2)

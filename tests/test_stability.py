@@ -11,7 +11,7 @@ from mspackings.enumerate import Params, Walls
 from mspackings.enumerate._kernels import kernels
 from mspackings.stability import (SpectrumIndex, analyze, contacts, dynamical_matrix, hessian,
                                   same_spectrum, stiffness_threshold)
-from mspackings.stability._analysis import _find_rattlers
+from mspackings.stability._analysis import _find_rattlers, _numpy_analysis
 
 
 def _away_from_edges(rng, scene, margin=1e-5):
@@ -138,6 +138,79 @@ def test_chains_of_rattlers_are_removed_round_by_round():
     assert rattler.all() and lam is None  # disk 0 had three contacts: a later round took it
 
 
+def _same_analysis(a, b):
+    """Equal analyses; eigenvalues to what two backward-stable eigensolvers of the same matrix
+    may differ by (a few eps ||D||; 64 eps max|lambda| allowed)."""
+    assert (a.stable, a.reason, a.max_force) == (b.stable, b.reason, b.max_force)
+    for name in ("rattlers", "pair_contacts", "wall_contacts"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert a.eigenvalues.shape == b.eigenvalues.shape
+    if a.eigenvalues.size:
+        scale = np.abs(b.eigenvalues).max()
+        assert np.abs(a.eigenvalues - b.eigenvalues).max() <= 64 * np.finfo(float).eps * scale
+
+
+def test_compiled_ms_test_against_the_numpy_rounds():
+    """analyze (the compiled MS test) against the NumPy rounds, its plain reference, on relaxed
+    trials (about one in ten holds rattlers) and on the outcomes simple packings give: not
+    balanced, a negative mode (a stiff contact threshold leaves disks balanced on others), a
+    chain of rattlers that leaves no disk. (No simple packing has a non-rattler zero mode;
+    that outcome is one comparison of the last eigenvalue in both.)"""
+    cases = []
+    for n, width, trials in ((7, 4.25314, 300), (5, 2.65, 100), (3, 2.65, 60)):
+        scene = Scene(n=n, width=width)
+        out = run_trials(scene, 7, range(trials))
+        cases += [(scene, p) for p in out.positions[out.converged]]
+        cases.append((scene, out.positions[0] + 0.01))  # not balanced
+    scene = Scene(n=4, width=6.0, ratio=1.0)
+    b = np.array([3.0, 0.5 - 1e-3])
+    cases.append((scene, np.array([b, b + 0.999 * np.array([-0.8, 0.6]),
+                                   b + 0.999 * np.array([0.8, 0.6]), [0.5 - 1e-3, 3.0]])))
+    scene = Scene(n=1, width=2.0)
+    cases.append((scene, np.array([[1.0, 0.5 - scene.gamma / 8]])))
+    reasons = set()
+    for scene, pos in cases:
+        for force_tolerance, contact_force in ((None, None), (1.0, None), (None, 1e-3)):
+            # 1.0: analysed even when not balanced; 1e-3: weak contacts dropped
+            fast = analyze(scene, pos, force_tolerance=force_tolerance,
+                           contact_force=contact_force)
+            plain = _numpy_analysis(scene, np.ascontiguousarray(pos), contact_force,
+                                    force_tolerance)
+            _same_analysis(fast, plain)
+            reasons.add(fast.reason)
+    assert reasons >= {None, "not force-balanced", "negative eigenvalue", "no non-rattler left"}
+    assert sum(analyze(s, p).n_rattlers > 0 for s, p in cases) > 10
+
+
+def test_batch_analysis_is_the_analysis_of_each_row():
+    from mspackings.stability import analyze_batch
+    scene = Scene(n=7, width=4.25314)
+    out = run_trials(scene, 3, range(80))
+    use = out.converged.copy()
+    use[::7] = False
+    positions = out.positions.copy()
+    positions[5] = np.nan  # a row left out may hold anything
+    use[5] = False
+    found = analyze_batch(scene, positions, use)
+    for row in range(80):
+        if not use[row]:
+            assert not found.stable[row] and found.reasons[row] is None
+            assert np.isnan(found.eigenvalues[row]).all() and found.contacts(row)[0].size == 0
+            continue
+        a = analyze(scene, positions[row])
+        pairs, walls = found.contacts(row)
+        assert (found.stable[row], found.reasons[row], found.max_force[row]) == \
+            (a.stable, a.reason, a.max_force)
+        np.testing.assert_array_equal(found.rattlers[row], a.rattlers)
+        np.testing.assert_array_equal(pairs, a.pair_contacts)
+        np.testing.assert_array_equal(walls, a.wall_contacts)
+        np.testing.assert_array_equal(found.eigenvalues[row, :a.eigenvalues.size], a.eigenvalues)
+        assert np.isnan(found.eigenvalues[row, a.eigenvalues.size:]).all()
+    for bad, word in ((positions[:, :3], "positions"), (positions, "use")):
+        with pytest.raises(ValueError, match=word):
+            analyze_batch(scene, bad, use if word == "positions" else use[:3])
+
+
 def test_spectrum_is_unchanged_by_swaps_of_equal_disks_and_the_mirror(ms_packing_n7):
     scene, pos = ms_packing_n7
     base = analyze(scene, pos)
@@ -160,11 +233,15 @@ def test_spectrum_index_agrees_with_a_linear_scan(rng):
         base = np.sort(rng.uniform(0, 1, 2 * n).round(2))
         spectra.append(base)
         index.add(base)
-    for _ in range(2000):
+    for trial in range(2000):
         s = spectra[rng.integers(len(spectra))] + rng.uniform(-2e-6, 2e-6)
         s = np.sort(s)
         expect = next((k for k, t in enumerate(spectra) if same_spectrum(s, t)), -1)
         assert index.find(s) == expect
+        assert index.matches(s)[:1] == ([expect] if expect >= 0 else [])
+        if trial % 50 == 0:  # states added between look-ups: the compiled find sees them
+            spectra.append(s + 1.5e-6)
+            index.add(spectra[-1])
 
 
 def _follow(scene, pos, gammas):

@@ -73,3 +73,20 @@ def test_a_batch_longer_than_one_compiled_chunk_is_split_without_a_trace():
 def test_an_empty_batch_is_empty():
     out = run_trials(Scene(n=3, width=2.65), 0, [])
     assert out.positions.shape == (0, 3, 2) and out.steps.size == 0
+
+
+def test_native_128_bit_multiply_against_the_one_in_halves():
+    import numba
+    from mspackings.enumerate._stream import _mulhi, _mulhi_by_halves
+
+    @numba.njit
+    def both(a, b):
+        return _mulhi(a, b), _mulhi_by_halves(a, b)
+
+    rng = np.random.default_rng(4)
+    top = np.iinfo(np.uint64).max
+    cases = [(0, 0), (1, top), (top, top), (2**63, 2), (2**32, 2**32), (2**32 - 1, 2**32 + 1)]
+    cases += [tuple(rng.integers(0, top, 2, dtype=np.uint64, endpoint=True)) for _ in range(2000)]
+    for a, b in cases:
+        fast, slow = both(np.uint64(a), np.uint64(b))
+        assert fast == slow == (int(a) * int(b)) >> 64

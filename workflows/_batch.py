@@ -9,7 +9,7 @@ import numpy as np
 
 from mspackings.enumerate import Scene, Trials, Vibrated, run_chain, run_trials
 from mspackings.graphs import contacts_key
-from mspackings.stability import analyze
+from mspackings.stability import analyze, analyze_batch
 
 __all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part",
            "join_parts"]
@@ -48,17 +48,18 @@ def classify_packing(scene_obj, positions, mirror):
 
 
 def _classify(scene_obj, trials, mirror):
-    """Stability, spectrum, rattlers and network key of each converged trial."""
-    b, n = trials.trial.size, scene_obj.n
-    stable = np.zeros(b, dtype=bool)
-    rattlers = np.zeros((b, n), dtype=bool)
-    eigenvalues = np.full((b, 2 * n), np.nan)
-    keys = [""] * b
-    for row in range(b):
-        if trials.converged[row]:
-            stable[row], rattlers[row], eigenvalues[row], keys[row] = classify_packing(
-                scene_obj, trials.positions[row], mirror)
-    return stable, rattlers, eigenvalues, tuple(keys)
+    """Stability, spectrum, rattlers and network key of each converged trial (what
+    :func:`classify_packing` gives, the analysis of the whole batch in one compiled call)."""
+    found = analyze_batch(scene_obj, trials.positions, trials.converged)
+    eigenvalues = found.eigenvalues.copy()
+    eigenvalues[~found.stable] = np.nan
+    keys = [""] * trials.trial.size
+    species = scene_obj.species
+    for row in np.flatnonzero(found.stable):
+        pairs, walls = found.contacts(row)
+        keys[row] = contacts_key(species, found.rattlers[row], pairs, walls, mirror=mirror,
+                                 wall_names=found.wall_names)
+    return found.stable, found.rattlers, eigenvalues, tuple(keys)
 
 
 def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,

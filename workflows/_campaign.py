@@ -29,7 +29,9 @@ __all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "C
            "DEFAULT_BATCH", "DEFAULT_COMMIT_INTERVAL", "DEFAULT_MIN_TRIALS",
            "DEFAULT_MAX_TRIALS", "DEFAULT_SATURATION_FACTOR", "DEFAULT_WORKERS"]
 
-DEFAULT_BATCH = 32
+#: Trials per Dask task: 128 N = 7 trials take about 70 ms, long against a task's overhead
+#: (32, the default before issue 13's faster engine, spent a sixth of a 2-worker run on it).
+DEFAULT_BATCH = 512
 DEFAULT_COMMIT_INTERVAL = 5.0
 DEFAULT_MIN_TRIALS = 100
 DEFAULT_MAX_TRIALS = 10_000_000

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from mspackings.enumerate import Scene
-from mspackings.graphs import SAME_MICROSTATE, distance
+from mspackings.graphs import SAME_MICROSTATE, distance_from
 from mspackings.stability import SPECTRUM_TOLERANCE, SpectrumIndex
 
 __all__ = ["Catalog", "StateIndex", "counts_and_spreads", "NOT_MS", "NOT_CONVERGED", "UNWRITTEN"]
@@ -50,15 +50,21 @@ class StateIndex:
         self.graph_key: list[str] = []
         self.explored: list[bool] = []  # found by exploration
         self.gamma_star: list[float] = []  # NaN until computed
+        self._distance_from: dict = {}  # (state, mirror) -> (first packing, its rattlers, f)
 
     def __len__(self) -> int:
         return len(self.graph_key)
 
     def distance(self, state, positions, rattlers, mirror=None) -> float:
         """Delta R from a state's first packing (over the mirror image too, by the setting)."""
-        return distance(self.scene, self.positions[state], positions,
-                        rattlers_a=self.rattlers[state], rattlers_b=rattlers,
-                        mirror=self.mirror if mirror is None else mirror)
+        mirror = self.mirror if mirror is None else bool(mirror)
+        first, first_rattlers = self.positions[state], self.rattlers[state]
+        cached = self._distance_from.get((state, mirror))
+        if cached is None or cached[0] is not first or cached[1] is not first_rattlers:
+            cached = (first, first_rattlers,
+                      distance_from(self.scene, first, rattlers_a=first_rattlers, mirror=mirror))
+            self._distance_from[(state, mirror)] = cached
+        return cached[2](positions, rattlers)
 
     def match(self, positions, rattlers, eigenvalues) -> tuple[int, float, int]:
         """(state, Delta R to its first packing, -1) of an MS packing; (-1, nan, twin) when it
@@ -68,11 +74,12 @@ class StateIndex:
         With them apart, a spectrum match is also required to lie within Delta R* of the state's
         first packing without the mirror: of a mirror pair, only the right one does.
         """
-        candidates = self.spectra.matches(eigenvalues)
         if self.mirror:
-            if not candidates:
+            state = self.spectra.find(eigenvalues)
+            if state < 0:
                 return -1, np.nan, -1
-            return candidates[0], self.distance(candidates[0], positions, rattlers), -1
+            return state, self.distance(state, positions, rattlers), -1
+        candidates = self.spectra.matches(eigenvalues)
         for state in candidates:
             d = self.distance(state, positions, rattlers)
             if d < SAME_MICROSTATE:
@@ -237,13 +244,13 @@ class Catalog:
         Returns the number of trials merged.
         """
         merged = 0
+        converged, stable = batch.converged.tolist(), batch.stable.tolist()
         for row in range(batch.size):
             trial = batch.start + row
             if stop is not None and trial >= stop:
                 break
-            self.merge_trial(trial, bool(batch.converged[row]), bool(batch.stable[row]),
-                             batch.positions[row], batch.rattlers[row], batch.eigenvalues[row],
-                             batch.keys[row])
+            self.merge_trial(trial, converged[row], stable[row], batch.positions[row],
+                             batch.rattlers[row], batch.eigenvalues[row], batch.keys[row])
             merged += 1
             if should_stop is not None and should_stop():
                 break

@@ -167,7 +167,7 @@ def step_cost(trials: int = 40, repeats: int = 5, seed: int = 2009, say=print):
             steps, t = 0, time.perf_counter()
             for x in starts:
                 steps += k.integrate(x.copy(), np.zeros_like(x), p, dt, 4_000_000, np.inf,
-                                     0.0, 1, 0)[1]
+                                     0.0, 1, 1, 0)[1]
             e_ns.append(1e9 * (time.perf_counter() - t) / steps)
             steps, t = 0, time.perf_counter()
             for x in starts[:count]:
@@ -270,14 +270,23 @@ def time_steps(trials: int = 100_000, seed: int = 77, out=sys.stdout):
             f"{stat:8.1f} {dof:4d} {p:8.3g}")
 
 
-def _state_ids(scene, trials, index, outcomes: bool = False) -> np.ndarray:
+#: Force tolerance of :func:`change`'s classification, in fmax: another engine's force kernel
+#: rounds differently (each contact force is a difference of numbers near 1, good to about
+#: ulp(1) = 2.2e-16), so a packing it stopped just below fmax may lie a few 1e-17 above it by
+#: this engine's forces (measured: up to 1.008 fmax, 0.5 % of N = 7 trials of the engine before
+#: issue 13's force kernel); 1.1 fmax covers six contacts at 1.7e-16 each.
+CHANGE_FORCE_SLACK = 1.1
+
+
+def _state_ids(scene, trials, index, outcomes: bool = False,
+               force_tolerance: float | None = None) -> np.ndarray:
     """State of each trial by spectrum in a shared index (-1: not converged or not MS; with
     ``outcomes``, -2 for not converged)."""
     out = np.full(trials.trial.size, -1)
     if outcomes:
         out[~trials.converged] = -2
     for row in np.flatnonzero(trials.converged):
-        a = analyze(scene, trials.positions[row])
+        a = analyze(scene, trials.positions[row], force_tolerance=force_tolerance)
         if a.stable:
             k = index.find(a.eigenvalues)
             out[row] = index.add(a.eigenvalues) if k < 0 else k
@@ -364,7 +373,8 @@ def change(before: str, which: str = "n7", trials: int | None = None, seed: int 
 
     For a change that alters trajectories (time step, settling test, start sampler): each engine
     runs ``trials`` deposition trials of the scene on a seed of its own (independent samples), the
-    packings of both are classified by this commit's MS test and spectral index, and the outcome
+    packings of both are classified by this commit's MS test (force tolerance
+    ``CHANGE_FORCE_SLACK`` fmax, for the other engine's rounding) and spectral index, and the outcome
     counts (states, not MS, unconverged) are compared by a chi-square with rare outcomes pooled
     and by their total-variation distance beside its sampling level.
     """
@@ -385,7 +395,8 @@ def change(before: str, which: str = "n7", trials: int | None = None, seed: int 
         else:
             res = engine.run_trials(engine.Scene(**kwargs), s, range(trials))
         seconds = time.perf_counter() - t
-        ids[name] = _state_ids(scene, res, index, outcomes=True)
+        ids[name] = _state_ids(scene, res, index, outcomes=True,
+                               force_tolerance=CHANGE_FORCE_SLACK * scene.fmax)
         say(f"  {name:6s} {trials / seconds:8.1f} trials/s  median steps "
             f"{np.median(res.steps):.0f}  states {len(_counts(ids[name]))}  "
             f"not MS {int(np.sum(ids[name] == -1))}  "
@@ -469,7 +480,7 @@ def _resample(rng, counts: dict) -> dict:
     return dict(zip(keys, draw.tolist()))
 
 
-def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
+def scaling(trials: int = 20_000, repeats: int = 3, out=sys.stdout):
     """Trials per second of a campaign on 1 and on 2 local workers, and their ratio.
 
     Each worker count gets one cluster for a warm-up campaign and the timed ones, so every timed
@@ -480,9 +491,12 @@ def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
     from distributed import Client, LocalCluster
 
     from mspackings.workflows import run_campaign
+
+    from ._campaign import DEFAULT_BATCH
     say = lambda *a: print(*a, file=out, flush=True)  # noqa: E731
     say(f"machine: {machine()}")
-    say(f"scene: N = {SCENE.n}, width {SCENE.width}; {trials} trials a run, batch size 32, "
+    say(f"scene: N = {SCENE.n}, width {SCENE.width}; {trials} trials a run, batch size "
+        f"{DEFAULT_BATCH} (the default), "
         f"{repeats} runs per worker count, alternating")
     clusters, clients = {}, {}
     runs = {1: [], 2: []}
@@ -500,7 +514,7 @@ def scaling(trials: int = 6000, repeats: int = 3, out=sys.stdout):
                 with tempfile.TemporaryDirectory() as tmp:
                     r = run_campaign(SCENE, os.path.join(tmp, "s"), seed=1 + repeat,
                                      client=clients[workers], max_trials=trials,
-                                     saturation_factor=1e9, batch_size=32)
+                                     saturation_factor=1e9)
                 runs[workers].append(r)
                 say(f"  workers={workers}: {r.trials_per_second:8.1f} trials/s over "
                     f"{r.run_seconds:.1f} s; client merge {r.merge_seconds / r.run_seconds:.2%} "
@@ -544,7 +558,7 @@ def main(argv=None) -> int:
     elif args.what == "vibrated":
         vibrated(args.trials or 300)
     else:
-        scaling(args.trials or 6000)
+        scaling(args.trials or 20_000)
     return 0
 
 
