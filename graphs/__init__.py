@@ -8,7 +8,7 @@ It works on in-memory arrays and never reads a store.
 """
 
 from ._canonical import canonical_key, colour_classes, contacts_key, key_algorithm
-from ._distance import SAME_MICROSTATE, distance, distance_from, nearest
+from ._distance import SAME_MICROSTATE, distance, distance_from, nearest, paired_distances
 from ._network import contact_network, network_statistics
 from ._transitions import transition_graph
 from ._queries import NetworkGroup, find_motif, group_by_network, parse_motif, statistics_table
@@ -16,7 +16,7 @@ from ._queries import NetworkGroup, find_motif, group_by_network, parse_motif, s
 __all__ = [
     "contact_network", "network_statistics",
     "canonical_key", "contacts_key", "colour_classes", "key_algorithm",
-    "distance", "distance_from", "nearest", "SAME_MICROSTATE",
+    "distance", "distance_from", "paired_distances", "nearest", "SAME_MICROSTATE",
     "transition_graph",
     "NetworkGroup", "group_by_network", "parse_motif", "find_motif", "statistics_table",
 ]

@@ -7,12 +7,12 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from mspackings.enumerate import Scene
+from mspackings.enumerate import Boundary, Scene
 from mspackings.stability import analyze
 
-from ._fast import row_minimum
+from ._fast import row_minimum, rows_minimum
 
-__all__ = ["distance", "distance_from", "nearest", "SAME_MICROSTATE"]
+__all__ = ["distance", "distance_from", "paired_distances", "nearest", "SAME_MICROSTATE"]
 
 #: Delta R* of docs/model.md: two packings closer than this are one microstate.
 SAME_MICROSTATE = 0.01
@@ -92,7 +92,7 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
 
     Examples
     --------
-    >>> from mspackings.enumerate import Scene
+    >>> from mspackings.enumerate import Boundary, Scene
     >>> scene = Scene(n=2, width=3.0, ratio=1.0)
     >>> a = [[0.5, 0.5], [2.0, 0.5]]
     >>> b = [[2.0, 0.5], [0.5, 0.6]]
@@ -120,7 +120,7 @@ def distance_from(scene: Scene, a, *, rattlers_a=None, mirror: bool = True):
 
     Examples
     --------
-    >>> from mspackings.enumerate import Scene
+    >>> from mspackings.enumerate import Boundary, Scene
     >>> scene = Scene(n=2, width=3.0, ratio=1.0)
     >>> none = [False, False]
     >>> f = distance_from(scene, [[0.5, 0.5], [2.0, 0.5]], rattlers_a=none, mirror=False)
@@ -146,6 +146,71 @@ def distance_from(scene: Scene, a, *, rattlers_a=None, mirror: bool = True):
         return math.sqrt(_squared_min(scene, a, b, ra, rb, mirror))
 
     return f
+
+
+def paired_distances(scene: Scene, a, b, rattlers_a, rattlers_b, *,
+                     mirror: bool = True) -> np.ndarray:
+    """Delta R of each pair of packings: ``out[r] = distance(scene, a[r], b[r],
+    rattlers_a=rattlers_a[r], rattlers_b=rattlers_b[r], mirror=mirror)``, the same numbers.
+
+    For a boundary whose images do not depend on the reference (a finite symmetry group: the
+    packing and its mirror image) the row-minimum bounds of all pairs come from one compiled
+    call per image, and only a pair whose best bound is not a permutation is solved exactly;
+    other boundaries go pair by pair.
+
+    Parameters
+    ----------
+    scene : Scene
+    a, b : array_like
+        (R, n, 2) packings.
+    rattlers_a, rattlers_b : array_like of bool
+        (R, n) rattler masks.
+    mirror : bool
+        Also minimise over mirror images.
+
+    Returns
+    -------
+    numpy.ndarray
+        (R,) Delta R, ``inf`` where the rattler sets differ.
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    ra = np.ascontiguousarray(rattlers_a, dtype=bool)
+    rb = np.ascontiguousarray(rattlers_b, dtype=bool)
+    rows = a.shape[0] if a.ndim == 3 else -1
+    for name, x, shape in (("a", a, (rows, scene.n, 2)), ("b", b, (rows, scene.n, 2)),
+                           ("rattlers_a", ra, (rows, scene.n)),
+                           ("rattlers_b", rb, (rows, scene.n))):
+        if x.shape != shape:
+            wanted = ", ".join(["R"] + [str(k) for k in shape[1:]])
+            raise ValueError(f"{name} must have shape ({wanted}), got {x.shape}")
+    out = np.full(rows, np.inf)
+    species = scene.species
+    large_a, large_b = (ra & (species == 1)).sum(axis=1), (rb & (species == 1)).sum(axis=1)
+    same = (large_a == large_b) & (ra.sum(axis=1) == rb.sum(axis=1))
+    if type(scene.cell).images is not Boundary.images:  # images that follow the reference
+        for r in np.flatnonzero(same):
+            out[r] = math.sqrt(_squared_min(scene, a[r], b[r], ra[r], rb[r], mirror))
+        return out
+    images = scene.cell.images(b, mirror)  # each (R, n, 2): a finite group acts row by row
+    compiled = rows_minimum(scene.cell.kernel_key)
+    best = np.full(rows, np.inf)
+    pending = np.zeros(rows, dtype=bool)
+    lows = []
+    for image in images:
+        low, distinct = np.empty(rows), np.empty(rows, dtype=bool)
+        compiled(scene.cell.params, a, np.ascontiguousarray(image), ra, rb, species, low,
+                 distinct)
+        lows.append((low, distinct))
+        best = np.where(distinct, np.minimum(best, low), best)
+    for low, distinct in lows:  # a bound that is no permutation and could still beat the best
+        pending |= ~distinct & (low < best)
+    exact = same & pending
+    for r in np.flatnonzero(exact):
+        out[r] = math.sqrt(_squared_min(scene, a[r], b[r], ra[r], rb[r], mirror))
+    quick = same & ~pending
+    out[quick] = np.sqrt(best[quick])
+    return out
 
 
 def nearest(scene: Scene, packing, packings, k: int = 2, *, rattlers=None, rattlers_of=None,

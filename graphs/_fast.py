@@ -57,3 +57,18 @@ def row_minimum(geometry: int):
         return _row_minimum(key, cell, a, b, ra, rb, species)
 
     return compiled
+
+
+@functools.cache
+def rows_minimum(geometry: int):
+    """:func:`_row_minimum` over rows: ``rows_minimum(key)(cell, a, b, ra, rb, species, low,
+    distinct)`` fills ``low[r]`` and ``distinct[r]`` for each pair of packings ``a[r]``,
+    ``b[r]`` (masks ``ra[r]``, ``rb[r]``) in one compiled call."""
+    key = int(geometry)
+
+    @jit
+    def compiled(cell, a, b, ra, rb, species, low, distinct):
+        for r in range(a.shape[0]):
+            low[r], distinct[r] = _row_minimum(key, cell, a[r], b[r], ra[r], rb[r], species)
+
+    return compiled

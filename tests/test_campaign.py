@@ -90,6 +90,33 @@ def test_campaign_saturates_and_the_store_keeps_its_rules(reference):
     assert set(a["versions"]) >= {"mspackings", "numpy", "numba", "dask", "zarr", "networkx"}
 
 
+def test_a_batch_merges_as_its_trials_do_one_by_one():
+    # merge_batch computes the batch's Delta R together after the states are known; the log,
+    # counts, spreads, violations and disagreements must be those of merging trial by trial,
+    # and a stop in the middle of a batch must leave the same catalog as well
+    from mspackings.enumerate import Deposition
+    from mspackings.workflows._batch import run_batch
+    from mspackings.workflows._catalog import Catalog
+    scene = Scene(n=7, width=4.25314)
+    batches = [run_batch(scene.to_dict(), Deposition().to_dict(), 3, s, s + 150)
+               for s in range(0, 600, 150)]
+    for stop in (None, 520):
+        whole, single = Catalog(scene), Catalog(scene)
+        for batch in batches:
+            whole.merge_batch(batch, stop=stop)
+            for row in range(batch.size):
+                if stop is None or batch.start + row < stop:
+                    single.merge_trial(batch.start + row, bool(batch.converged[row]),
+                                       bool(batch.stable[row]), batch.positions[row],
+                                       batch.rattlers[row], batch.eigenvalues[row],
+                                       batch.keys[row])
+        assert whole.n_states == single.n_states > 20
+        assert whole.trial_state == single.trial_state
+        np.testing.assert_array_equal(whole.trial_distance, single.trial_distance)
+        for name in ("count", "spread", "first_trial", "violations", "disagreements"):
+            assert getattr(whole, name) == getattr(single, name), name
+
+
 def test_batch_size_and_worker_count_do_not_change_the_catalog(reference, tmp_path, env):
     path, _ = reference
     from distributed import Client, LocalCluster

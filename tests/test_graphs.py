@@ -12,7 +12,7 @@ import pytest
 from mspackings.enumerate import Scene, relax, run_trials
 from mspackings.graphs import (canonical_key, contact_network, distance, distance_from,
                                find_motif, group_by_network, nearest, network_statistics,
-                               parse_motif, statistics_table)
+                               paired_distances, parse_motif, statistics_table)
 from mspackings.stability import analyze
 
 
@@ -221,6 +221,19 @@ def test_distance_against_brute_force_permutations(rng):
                 ref = naive.brute_distance(a, b, scene.species, scene.width, mirror=mirror)
                 assert got == pytest.approx(ref, rel=1e-12, abs=1e-14)
                 assert distance_from(scene, a, rattlers_a=none, mirror=mirror)(b, none) == got
+    # many pairs at once: the same numbers, rattlers that differ included
+    scene = Scene(n=7, width=4.25314)
+    a = rng.uniform(0.5, 3.5, (200, 7, 2))
+    b = a + rng.normal(0.0, 0.3, (200, 7, 2))  # near ones (a permutation) and far ones
+    ra = rng.random((200, 7)) < 0.1
+    rb = ra.copy()
+    rb[::9] = rng.random((23, 7)) < 0.2
+    for mirror in (True, False):
+        got = paired_distances(scene, a, b, ra, rb, mirror=mirror)
+        ref = [distance(scene, a[r], b[r], rattlers_a=ra[r], rattlers_b=rb[r], mirror=mirror)
+               for r in range(200)]
+        np.testing.assert_array_equal(got, ref)
+        assert np.isinf(got).any() and np.isfinite(got).sum() > 150
 
 
 def test_distance_is_infinite_when_rattlers_differ_and_symmetric(rng):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from mspackings.enumerate import Scene
-from mspackings.graphs import SAME_MICROSTATE, distance_from
+from mspackings.graphs import SAME_MICROSTATE, distance_from, paired_distances
 from mspackings.stability import SPECTRUM_TOLERANCE, SpectrumIndex
 
 __all__ = ["Catalog", "StateIndex", "counts_and_spreads", "NOT_MS", "NOT_CONVERGED", "UNWRITTEN"]
@@ -225,35 +225,67 @@ class Catalog:
             self.trial_state.append(state)
             self.trial_distance.append(0.0)
             return
+        self._join(trial, state, key)
+        self._distance(trial, state, d)
+
+    def _join(self, trial, state, key):
+        """Trial ``trial`` joins a known state (its Delta R follows, :meth:`_distance`)."""
         if self.count[state] == 0:  # an explored state, sampled for the first time
             self.first_trial[state] = trial
             self.last_new_trial = trial
         self.count[state] += 1
         if key != self.graph_key[state]:
             self.disagreements.append(trial)
+        self.trial_state.append(state)
+        self.trial_distance.append(np.nan)
+
+    def _distance(self, trial, state, d):
+        """The Delta R of trial ``trial`` (the last joined, or one of a batch) to its state."""
+        self.trial_distance[trial] = d
         if d > self.spread[state]:
             self.spread[state] = d
         if d >= SAME_MICROSTATE:
             self.violations.append(trial)
-        self.trial_state.append(state)
-        self.trial_distance.append(d)
 
     def merge_batch(self, batch, stop: int | None = None, should_stop=None) -> int:
         """Merge a batch in order; stops early when ``should_stop()`` turns true after a trial.
 
-        Returns the number of trials merged.
+        Returns the number of trials merged. With mirror images identified (the spectrum alone
+        decides a trial's state) the Delta R of the batch's trials to their states' first
+        packings are computed together once the states are known (``paired_distances``, the
+        numbers ``merge_trial`` gives one by one).
         """
         merged = 0
         converged, stable = batch.converged.tolist(), batch.stable.tolist()
+        deferred = [] if self.states.mirror else None  # (row, state) joined, Delta R to come
         for row in range(batch.size):
             trial = batch.start + row
             if stop is not None and trial >= stop:
                 break
-            self.merge_trial(trial, converged[row], stable[row], batch.positions[row],
-                             batch.rattlers[row], batch.eigenvalues[row], batch.keys[row])
+            if deferred is not None and converged[row] and stable[row]:
+                state = self.states.spectra.find(batch.eigenvalues[row])
+                if state >= 0:
+                    self._join(trial, state, batch.keys[row])
+                    deferred.append((row, state))
+                else:
+                    self.trial_state.append(self._add_state(
+                        trial, batch.positions[row], batch.rattlers[row], batch.eigenvalues[row],
+                        batch.keys[row]))
+                    self.trial_distance.append(0.0)
+            else:
+                self.merge_trial(trial, converged[row], stable[row], batch.positions[row],
+                                 batch.rattlers[row], batch.eigenvalues[row], batch.keys[row])
             merged += 1
             if should_stop is not None and should_stop():
                 break
+        if deferred:
+            rows, states = (np.array(x) for x in zip(*deferred))
+            found = paired_distances(
+                self.scene, np.array([self.states.positions[k] for k in states]),
+                batch.positions[rows], np.array([self.states.rattlers[k] for k in states]),
+                batch.rattlers[rows], mirror=True)
+            for row, state, d in zip(rows.tolist(), states.tolist(), found.tolist()):
+                self._distance(batch.start + row, state, d)
         return merged
 
     # --- rebuilding (resume) -------------------------------------------------------------
