@@ -27,8 +27,8 @@ __all__ = ["Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials",
 TIME_STEP_FRACTION = 1.0 / 10.0
 #: Newton finish: once the largest force is below NEWTON_FORCE m_s g the contact network is
 #: looked at every NETWORK_CHECK_EVERY steps; Newton (NEWTON_ITER iterations) solves a network
-#: that has lasted from one check to the next, and retries one it failed on NEWTON_EVERY steps
-#: later.
+#: that has lasted from one look to the next, and solves one again NEWTON_EVERY steps after its
+#: last try (a failure, a saddle, or a point the motion no longer heads to).
 NEWTON_FORCE = 1e-2
 NETWORK_CHECK_EVERY = 20
 NEWTON_EVERY = 200
