@@ -46,52 +46,41 @@ def _uniform(source):
 
 
 @jit
-def _draw(rng, diam, geometry, cell, height, out):
-    """One attempt: place all disks independently; True if no two overlap (early exit).
+def _draw(rng, diam, order, lo, hi, geometry, cell, height, pos):
+    """One attempt at disks ``order[lo:hi]``, into rows ``lo:hi`` of ``pos``: each placed
+    independently, abandoned at the first overlap. Returns the disks placed, negated when the
+    attempt failed.
 
     ``rng`` is a numpy Generator or a compiled stream (:func:`uniform`); ``geometry`` and
     ``cell`` are the boundary's key and numbers (``Scene.cell.kernel_key``, ``Params.cell``),
     which place a centre across the cell (:func:`._boundary.start_x`) and measure the
     displacement between two."""
-    n = diam.shape[0]
-    for i in range(n):
-        a = 0.5 * diam[i]
+    placed = 0
+    for i in range(lo, hi):
+        a = 0.5 * diam[order[i]]
         x = start_x(geometry, cell, a, uniform(rng))
         y = a + (height - 2.0 * a) * uniform(rng)
-        for j in range(i):
-            s = a + 0.5 * diam[j]
-            dx, dy = displacement(geometry, cell, x, y, out[j, 0], out[j, 1])
+        placed += 1
+        for j in range(lo, i):
+            s = a + 0.5 * diam[order[j]]
+            dx, dy = displacement(geometry, cell, x, y, pos[j, 0], pos[j, 1])
             if dx * dx + dy * dy < s * s:
-                return False
-        out[i, 0] = x
-        out[i, 1] = y
-    return True
+                return -placed
+        pos[i, 0] = x
+        pos[i, 1] = y
+    return placed
 
 
 @jit
 def _draw_block(rng, diam, order, lo, hi, geometry, cell, height, budget, pos):
-    """Disks ``order[lo:hi]`` placed by whole-block rejection (an attempt abandoned at its first
-    overlap) into rows ``lo:hi`` of ``pos``: uniform over the block's non-overlapping
+    """Disks ``order[lo:hi]`` placed by whole-block rejection (:func:`_draw` until an attempt
+    succeeds) into rows ``lo:hi`` of ``pos``: uniform over the block's non-overlapping
     configurations. Returns the disks placed, or -1 once more than ``budget`` were."""
     placed = 0
     while True:
-        ok = True
-        for i in range(lo, hi):
-            a = 0.5 * diam[order[i]]
-            x = start_x(geometry, cell, a, uniform(rng))
-            y = a + (height - 2.0 * a) * uniform(rng)
-            placed += 1
-            for j in range(lo, i):
-                s = a + 0.5 * diam[order[j]]
-                dx, dy = displacement(geometry, cell, x, y, pos[j, 0], pos[j, 1])
-                if dx * dx + dy * dy < s * s:
-                    ok = False
-                    break
-            if not ok:
-                break
-            pos[i, 0] = x
-            pos[i, 1] = y
-        if ok:
+        got = _draw(rng, diam, order, lo, hi, geometry, cell, height, pos)
+        placed += abs(got)
+        if got >= 0:
             return placed
         if placed > budget:
             return -1
@@ -107,7 +96,7 @@ def _sample(rng, diam, geometry, cell, height, max_attempts, out):
     A overlaps one of B, and otherwise both halves are drawn anew. The pair's density is
     constant wherever all N disks are apart, so the kept pair is uniform over non-overlapping
     configurations of all N: exactly the distribution of whole-configuration rejection
-    (:func:`_draw`, which ``tests/test_engine.py`` compares it with). It places about 2.4 times
+    (which ``tests/test_engine.py`` compares it with). It places about 2.4 times
     fewer disks at N = 7, since a failure between the halves no longer throws away the work of
     rejecting within them over and over. The cap is ``n * max_attempts`` disks placed, the most
     whole-configuration rejection could place in ``max_attempts`` attempts. ``geometry`` must
@@ -151,10 +140,13 @@ def _sample(rng, diam, geometry, cell, height, max_attempts, out):
 
 @jit
 def _count(rng, diam, geometry, cell, height, draws):
-    out = np.empty((diam.shape[0], 2))
+    """Whole-configuration attempts (the disks in their order) that succeed, of ``draws``."""
+    n = diam.shape[0]
+    out = np.empty((n, 2))
+    order = np.arange(n)
     accepted = 0
     for _ in range(draws):
-        if _draw(rng, diam, geometry, cell, height, out):
+        if _draw(rng, diam, order, 0, n, geometry, cell, height, out) >= 0:
             accepted += 1
     return accepted
 

@@ -68,7 +68,10 @@ class SpectrumIndex:
         self.tol = float(tol)
         self._buckets: dict[int, tuple[list, list]] = {}
         self._spectra: list[np.ndarray] = []
-        self._arrays: dict[int, tuple] = {}  # a bucket as arrays, for find (rebuilt on add)
+        # a bucket as arrays for find, rebuilt only once it lags by a quarter (amortised), and
+        # the states added to it since, looked at on a miss (their numbers are the highest)
+        self._arrays: dict[int, tuple] = {}
+        self._recent: dict[int, list[int]] = {}
 
     def __len__(self) -> int:
         return len(self._spectra)
@@ -83,23 +86,33 @@ class SpectrumIndex:
         state = len(self._spectra)
         ids.insert(at, state)
         self._spectra.append(lam)
-        self._arrays.pop(lam.size, None)
+        self._recent.setdefault(lam.size, []).append(state)
         return state
 
     def find(self, spectrum) -> int:
-        """The lowest-numbered state whose spectrum matches, or -1 (``matches(spectrum)[0]``,
-        in one compiled scan of the bucket's window)."""
+        """The lowest-numbered state whose spectrum matches, or -1 (``matches(spectrum)[0]``:
+        a compiled scan of the bucket's window, then the few states added since its arrays were
+        built)."""
         lam = np.sort(_as_spectrum(spectrum))
         bucket = self._buckets.get(lam.size)
         if bucket is None:
             return -1
         arrays = self._arrays.get(lam.size)
-        if arrays is None:
+        recent = self._recent.setdefault(lam.size, [])
+        built = 0 if arrays is None else arrays[1].size
+        if len(recent) > max(32, built // 4):
             keys, ids = bucket
             arrays = (np.array(keys), np.array(ids, dtype=np.int64),
                       np.array([self._spectra[i] for i in ids]).reshape(len(ids), lam.size))
             self._arrays[lam.size] = arrays
-        return int(_first_match(*arrays, lam, self.tol))
+            recent.clear()
+        found = -1 if arrays is None else int(_first_match(*arrays, lam, self.tol))
+        if found >= 0:
+            return found  # a state added since the arrays were built has a higher number
+        for state in recent:
+            if np.all(np.abs(self._spectra[state] - lam) < self.tol):
+                return state
+        return -1
 
     def matches(self, spectrum) -> list[int]:
         """Every state whose spectrum matches, lowest-numbered first.
