@@ -198,7 +198,7 @@ def test_sigint_commits_and_exits_130(tmp_path, env):
     store = tmp_path / "s"
     args = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())",
             "campaign", str(store), *CLI_SCENE, "--seed", "1", "--min-trials", "100000",
-            "--commit-interval", "1000", "-q"]
+            "--commit-interval", "1000", "--batch-size", "32", "-q"]  # batches merged in 3 s
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     for _ in range(600):
         time.sleep(0.1)

@@ -258,34 +258,36 @@ class Catalog:
         merged = 0
         converged, stable = batch.converged.tolist(), batch.stable.tolist()
         deferred = [] if self.states.mirror else None  # (row, state) joined, Delta R to come
-        for row in range(batch.size):
-            trial = batch.start + row
-            if stop is not None and trial >= stop:
-                break
-            if deferred is not None and converged[row] and stable[row]:
-                state = self.states.spectra.find(batch.eigenvalues[row])
-                if state >= 0:
-                    self._join(trial, state, batch.keys[row])
-                    deferred.append((row, state))
+        try:
+            for row in range(batch.size):
+                trial = batch.start + row
+                if stop is not None and trial >= stop:
+                    break
+                if deferred is not None and converged[row] and stable[row]:
+                    state = self.states.spectra.find(batch.eigenvalues[row])
+                    if state >= 0:
+                        self._join(trial, state, batch.keys[row])
+                        deferred.append((row, state))
+                    else:
+                        self.trial_state.append(self._add_state(
+                            trial, batch.positions[row], batch.rattlers[row],
+                            batch.eigenvalues[row], batch.keys[row]))
+                        self.trial_distance.append(0.0)
                 else:
-                    self.trial_state.append(self._add_state(
-                        trial, batch.positions[row], batch.rattlers[row], batch.eigenvalues[row],
-                        batch.keys[row]))
-                    self.trial_distance.append(0.0)
-            else:
-                self.merge_trial(trial, converged[row], stable[row], batch.positions[row],
-                                 batch.rattlers[row], batch.eigenvalues[row], batch.keys[row])
-            merged += 1
-            if should_stop is not None and should_stop():
-                break
-        if deferred:
-            rows, states = (np.array(x) for x in zip(*deferred))
-            found = paired_distances(
-                self.scene, np.array([self.states.positions[k] for k in states]),
-                batch.positions[rows], np.array([self.states.rattlers[k] for k in states]),
-                batch.rattlers[rows], mirror=True)
-            for row, state, d in zip(rows.tolist(), states.tolist(), found.tolist()):
-                self._distance(batch.start + row, state, d)
+                    self.merge_trial(trial, converged[row], stable[row], batch.positions[row],
+                                     batch.rattlers[row], batch.eigenvalues[row], batch.keys[row])
+                merged += 1
+                if should_stop is not None and should_stop():
+                    break
+        finally:  # an interrupt in the loop (a signal) still leaves no Delta R unset
+            if deferred:
+                rows, states = (np.array(x) for x in zip(*deferred))
+                found = paired_distances(
+                    self.scene, np.array([self.states.positions[k] for k in states]),
+                    batch.positions[rows], np.array([self.states.rattlers[k] for k in states]),
+                    batch.rattlers[rows], mirror=True)
+                for row, state, d in zip(rows.tolist(), states.tolist(), found.tolist()):
+                    self._distance(batch.start + row, state, d)
         return merged
 
     # --- rebuilding (resume) -------------------------------------------------------------
