@@ -90,29 +90,56 @@ class SpectrumIndex:
         return state
 
     def find(self, spectrum) -> int:
-        """The lowest-numbered state whose spectrum matches, or -1 (``matches(spectrum)[0]``:
-        a compiled scan of the bucket's window, then the few states added since its arrays were
-        built)."""
+        """The lowest-numbered state whose spectrum matches, or -1 (``matches(spectrum)[0]``)."""
         lam = np.sort(_as_spectrum(spectrum))
-        bucket = self._buckets.get(lam.size)
-        if bucket is None:
+        if lam.size not in self._buckets:
             return -1
-        arrays = self._arrays.get(lam.size)
-        recent = self._recent.setdefault(lam.size, [])
-        built = 0 if arrays is None else arrays[1].size
-        if len(recent) > max(32, built // 4):
-            keys, ids = bucket
-            arrays = (np.array(keys), np.array(ids, dtype=np.int64),
-                      np.array([self._spectra[i] for i in ids]).reshape(len(ids), lam.size))
-            self._arrays[lam.size] = arrays
+        return int(_first_matches(*self._lookup_arrays(lam.size), lam[None], self.tol)[0])
+
+    def find_batch(self, spectra) -> np.ndarray:
+        """:meth:`find` of each row of a ``(B, m)`` array of NaN-padded spectra, in one compiled
+        call per spectrum length: each row's window in the bucket's arrays, then the few states
+        added since those were built.
+
+        Examples
+        --------
+        >>> index = SpectrumIndex()
+        >>> index.add([0.5, 1.0]), index.add([0.7, 1.0, 2.0])
+        (0, 1)
+        >>> index.find_batch([[0.7, 1.0, 2.0], [0.5, 1.0, np.nan], [0.6, 1.0, np.nan]]).tolist()
+        [1, 0, -1]
+        """
+        spectra = np.asarray(spectra, dtype=np.float64)
+        if spectra.ndim != 2:
+            raise ValueError(f"spectra must be a 2-d array (one spectrum a row), got shape "
+                             f"{spectra.shape}")
+        found = np.full(spectra.shape[0], -1, dtype=np.int64)
+        lengths = np.count_nonzero(~np.isnan(spectra), axis=1)
+        for size in np.unique(lengths).tolist():
+            if size not in self._buckets:
+                continue
+            rows = np.flatnonzero(lengths == size)
+            lams = np.sort(spectra[rows], axis=1)[:, :size]  # NaN sorts last
+            found[rows] = _first_matches(*self._lookup_arrays(size), lams, self.tol)
+        return found
+
+    def _lookup_arrays(self, size):
+        """(sums, ids, spectra) of a bucket sorted by sum, and (ids, spectra) of the states added
+        to it since: rebuilt once they lag by a quarter, so growth stays amortised linear."""
+        keys, ids = self._buckets[size]
+        recent = self._recent.setdefault(size, [])
+        arrays = self._arrays.get(size)
+        if arrays is None or len(recent) > max(32, arrays[1].size // 4):
             recent.clear()
-        found = -1 if arrays is None else int(_first_match(*arrays, lam, self.tol))
-        if found >= 0:
-            return found  # a state added since the arrays were built has a higher number
-        for state in recent:
-            if np.all(np.abs(self._spectra[state] - lam) < self.tol):
-                return state
-        return -1
+            arrays = (np.array(keys), np.array(ids, dtype=np.int64),
+                      np.array([self._spectra[i] for i in ids]).reshape(len(ids), size),
+                      np.empty(0, dtype=np.int64), np.empty((0, size)))
+        elif arrays[3].size != len(recent):
+            arrays = arrays[:3] + (np.array(recent, dtype=np.int64),
+                                   np.array([self._spectra[i] for i in recent]).reshape(
+                                       len(recent), size))
+        self._arrays[size] = arrays
+        return arrays
 
     def matches(self, spectrum) -> list[int]:
         """Every state whose spectrum matches, lowest-numbered first.
@@ -148,11 +175,33 @@ def _first_match(keys, ids, spectra, lam, tol):
     for row in range(lo, hi):
         if best >= 0 and ids[row] > best:
             continue
-        same = True
-        for k in range(lam.shape[0]):
-            if not abs(spectra[row, k] - lam[k]) < tol:
-                same = False
-                break
-        if same:
+        if _within(spectra[row], lam, tol):
             best = ids[row]
     return best
+
+
+@jit
+def _within(a, b, tol):
+    """Every |a_k - b_k| < tol (False where one is NaN)."""
+    for k in range(b.shape[0]):
+        if not abs(a[k] - b[k]) < tol:
+            return False
+    return True
+
+
+@jit
+def _first_matches(keys, ids, spectra, recent_ids, recent, lams, tol):
+    """The lowest matching state of each row of ``lams`` (sorted spectra of one length): its
+    window among the sorted ``spectra``, else the first of the ``recent`` ones (all numbered
+    higher, in order) within ``tol`` eigenvalue by eigenvalue; -1 if none."""
+    found = np.empty(lams.shape[0], dtype=np.int64)
+    for r in range(lams.shape[0]):
+        lam = lams[r]
+        best = _first_match(keys, ids, spectra, lam, tol)
+        for j in range(recent.shape[0]):
+            if best >= 0:
+                break
+            if _within(recent[j], lam, tol):
+                best = recent_ids[j]
+        found[r] = best
+    return found

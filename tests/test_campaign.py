@@ -2,7 +2,6 @@
 
 import hashlib
 import json
-import os
 import random
 import shutil
 import signal
@@ -91,29 +90,48 @@ def test_campaign_saturates_and_the_store_keeps_its_rules(reference):
 
 
 def test_a_batch_merges_as_its_trials_do_one_by_one():
-    # merge_batch computes the batch's Delta R together after the states are known; the log,
-    # counts, spreads, violations and disagreements must be those of merging trial by trial,
-    # and a stop in the middle of a batch must leave the same catalog as well
+    # merge_batch looks a batch's trials up together, joins runs of them at once and computes
+    # their Delta R together at the end; the log, counts, spreads, first trials, violations
+    # and disagreements must be those of merging trial by trial, with a stop in the middle of
+    # a batch, a saturation rule that stops the merge mid-batch, and explored states (never
+    # sampled) that the batch's trials join for the first time
     from mspackings.enumerate import Deposition
     from mspackings.workflows._batch import run_batch
     from mspackings.workflows._catalog import Catalog
     scene = Scene(n=7, width=4.25314)
     batches = [run_batch(scene.to_dict(), Deposition().to_dict(), 3, s, s + 150)
                for s in range(0, 600, 150)]
-    for stop in (None, 520):
+    other = run_batch(scene.to_dict(), Deposition().to_dict(), 4, 0, 150)
+    explored = [row for row in range(other.size) if other.stable[row]][:40]
+    for stop, saturation, seeded in ((None, None, False), (520, None, False),
+                                     (None, (1.08, 100), False), (None, None, True),
+                                     (None, (1.05, 0), True)):
         whole, single = Catalog(scene), Catalog(scene)
+        for cat in (whole, single) if seeded else ():
+            for row in explored:
+                cat.add_explored(other.positions[row], other.rattlers[row],
+                                 other.eigenvalues[row], other.keys[row])
         for batch in batches:
-            whole.merge_batch(batch, stop=stop)
-            for row in range(batch.size):
-                if stop is None or batch.start + row < stop:
-                    single.merge_trial(batch.start + row, bool(batch.converged[row]),
-                                       bool(batch.stable[row]), batch.positions[row],
-                                       batch.rattlers[row], batch.eigenvalues[row],
-                                       batch.keys[row])
+            if whole.merge_batch(batch, stop=stop, saturation=saturation) < batch.size:
+                break
+        for trial in range(600 if stop is None else stop):
+            batch, row = batches[trial // 150], trial % 150
+            single.merge_trial(trial, bool(batch.converged[row]), bool(batch.stable[row]),
+                               batch.positions[row], batch.rattlers[row],
+                               batch.eigenvalues[row], batch.keys[row])
+            if saturation and single.trials_done >= saturation[1] \
+                    and single.saturated(saturation[0]):
+                break
+        assert whole.trials_done == single.trials_done
+        if saturation:  # it stopped at the first trial at which the rule holds
+            assert single.trials_done < 600 and single.saturated(saturation[0])
+        if seeded:
+            assert 0 < sum(1 for t in single.first_trial if t >= 0) < single.n_states
         assert whole.n_states == single.n_states > 20
         assert whole.trial_state == single.trial_state
         np.testing.assert_array_equal(whole.trial_distance, single.trial_distance)
-        for name in ("count", "spread", "first_trial", "violations", "disagreements"):
+        for name in ("count", "spread", "first_trial", "last_new_trial", "violations",
+                     "disagreements", "explored"):
             assert getattr(whole, name) == getattr(single, name), name
 
 

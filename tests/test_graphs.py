@@ -64,7 +64,6 @@ def _iso(a, b, mirror=True):
 
 
 def test_keys_are_exact_against_brute_force_isomorphism(rng):
-    keys = {}
     graphs = []
     for trial in range(2000):
         g = _coloured(rng, int(rng.integers(3, 13)))

@@ -233,15 +233,24 @@ def test_spectrum_index_agrees_with_a_linear_scan(rng):
         base = np.sort(rng.uniform(0, 1, 2 * n).round(2))
         spectra.append(base)
         index.add(base)
+    queries, expected = np.full((2000, 10), np.nan), []
     for trial in range(2000):
         s = spectra[rng.integers(len(spectra))] + rng.uniform(-2e-6, 2e-6)
         s = np.sort(s)
         expect = next((k for k, t in enumerate(spectra) if same_spectrum(s, t)), -1)
         assert index.find(s) == expect
         assert index.matches(s)[:1] == ([expect] if expect >= 0 else [])
+        queries[trial, :s.size] = rng.permutation(s)  # NaN-padded, in any order
+        expected.append(expect)
         if trial % 50 == 0:  # states added between look-ups: the compiled find sees them
             spectra.append(s + 1.5e-6)
             index.add(spectra[-1])
+    # a whole batch of mixed lengths at once; a row that missed above may now match a state
+    # added after it was looked up (numbered 300 on), a match above is still the lowest
+    found = index.find_batch(queries)
+    again = [next((k for k, t in enumerate(spectra) if same_spectrum(q, t)), -1) for q in queries]
+    assert found.tolist() == again
+    assert all(f == e or (e == -1 and f >= 300) for f, e in zip(again, expected))
 
 
 def _follow(scene, pos, gammas):

@@ -202,7 +202,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
     first_trial = catalog.trials_done
     merge_seconds = commit_seconds = 0.0
     interrupted = threading.Event()
-    committing = threading.Event()
+    busy = threading.Event()  # merging or committing: a signal then only marks the run
 
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     args = (client, scene, protocol, seed, mirror, batch_size, max_trials, workers)
@@ -215,12 +215,12 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
     def commit():
         nonlocal commit_seconds
         t = time.perf_counter()
-        committing.set()  # a signal now only marks the run as interrupted
+        busy.set()
         try:
             writer.commit(catalog, _attrs(catalog, factor), run.wall_before + t - start_time,
                           plan.commit_rows(catalog.trials_done))
         finally:
-            committing.clear()
+            busy.clear()
         commit_seconds += time.perf_counter() - t
         if interrupted.is_set():
             raise CampaignInterrupted
@@ -230,7 +230,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         def on_signal(signum, frame):
             first = not interrupted.is_set()
             interrupted.set()
-            if first and not committing.is_set():
+            if first and not busy.is_set():
                 raise CampaignInterrupted
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, on_signal)
@@ -258,11 +258,19 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                 plan.receive(future)
                 t = time.perf_counter()
                 merged_from = catalog.trials_done
-                while (batch := plan.ready.get(catalog.trials_done)) is not None and not done():
-                    del plan.ready[catalog.trials_done]
-                    merged = catalog.merge_batch(batch, stop=max_trials, should_stop=done)
-                    plan.merged(batch, merged)
+                busy.set()  # a batch is merged whole (or up to the stop), never cut by a signal
+                try:
+                    while (batch := plan.ready.get(catalog.trials_done)) is not None \
+                            and not done():
+                        del plan.ready[catalog.trials_done]
+                        merged = catalog.merge_batch(batch, stop=max_trials,
+                                                     saturation=(factor, min_trials))
+                        plan.merged(batch, merged)
+                finally:
+                    busy.clear()
                 merge_seconds += time.perf_counter() - t
+                if interrupted.is_set():
+                    raise CampaignInterrupted
                 if progress is not None:
                     progress(_snapshot(catalog, first_trial, start_time, run.wall_before))
                 if done():

@@ -10,6 +10,8 @@ order so that the catalog is the same for any worker count or batch size.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mspackings.enumerate import Scene
@@ -247,48 +249,108 @@ class Catalog:
         if d >= SAME_MICROSTATE:
             self.violations.append(trial)
 
-    def merge_batch(self, batch, stop: int | None = None, should_stop=None) -> int:
-        """Merge a batch in order; stops early when ``should_stop()`` turns true after a trial.
+    def merge_batch(self, batch, stop: int | None = None, saturation=None) -> int:
+        """Merge a batch's trials in order, those below ``stop`` (all by default).
 
-        Returns the number of trials merged. With mirror images identified (the spectrum alone
-        decides a trial's state) the Delta R of the batch's trials to their states' first
-        packings are computed together once the states are known (``paired_distances``, the
-        numbers ``merge_trial`` gives one by one).
+        ``saturation = (factor, min_trials)`` stops the merge after the first trial at which the
+        catalog is saturated (:meth:`saturated`) with at least ``min_trials`` done, as a
+        campaign does. Returns the number of trials merged; the catalog is the one
+        :meth:`merge_trial` gives trial by trial.
+
+        With mirror images identified (the spectrum alone decides a trial's state) the batch's
+        MS trials are looked up together among the states known at its start
+        (:meth:`SpectrumIndex.find_batch`): a match there is final, since a state founded later
+        has a higher number. The runs of trials between the others (no match yet: a new state,
+        or one founded earlier in the batch; or an explored state never sampled) join the log
+        at once, and their Delta R to their states' first packings are computed together at the
+        end (``paired_distances``, the numbers ``merge_trial`` gives one by one).
         """
-        merged = 0
-        converged, stable = batch.converged.tolist(), batch.stable.tolist()
-        deferred = [] if self.states.mirror else None  # (row, state) joined, Delta R to come
+        limit = batch.size if stop is None else max(0, min(batch.size, stop - batch.start))
+        if not self.states.mirror:
+            return self._merge_rows(batch, limit, saturation)
+        converged = batch.converged[:limit]
+        ms = converged & batch.stable[:limit]
+        known = np.full(limit, -1, dtype=np.int64)
+        if ms.any():
+            known[ms] = self.states.spectra.find_batch(batch.eigenvalues[:limit][ms])
+        alone = ms & (known < 0)
+        unsampled = np.asarray(self.count, dtype=np.int64) == 0
+        if unsampled.any():
+            alone |= ms & unsampled[np.maximum(known, 0)]
+        entry = np.where(ms, known, np.where(converged, NOT_MS, NOT_CONVERGED)).tolist()
+        deferred_rows, deferred_states = [], []  # joined, Delta R to come
+        row = 0
         try:
-            for row in range(batch.size):
-                trial = batch.start + row
-                if stop is not None and trial >= stop:
+            for event in np.flatnonzero(alone).tolist() + [limit]:
+                # the run up to the next row merged alone, cut after the first trial at
+                # which the catalog is saturated (the run cannot change that row)
+                last = max(row, self._saturation_row(batch.start, saturation))
+                end = min(event, last + 1)
+                self._join_run(batch, row, end, entry, deferred_rows, deferred_states)
+                row = end
+                if row > last or row == limit:
                     break
-                if deferred is not None and converged[row] and stable[row]:
-                    state = self.states.spectra.find(batch.eigenvalues[row])
-                    if state >= 0:
-                        self._join(trial, state, batch.keys[row])
-                        deferred.append((row, state))
-                    else:
-                        self.trial_state.append(self._add_state(
-                            trial, batch.positions[row], batch.rattlers[row],
-                            batch.eigenvalues[row], batch.keys[row]))
-                        self.trial_distance.append(0.0)
+                trial, lam = batch.start + row, batch.eigenvalues[row]
+                state = self.states.spectra.find(lam) if known[row] < 0 else int(known[row])
+                if state >= 0:
+                    self._join(trial, state, batch.keys[row])
+                    deferred_rows.append(row)
+                    deferred_states.append(state)
                 else:
-                    self.merge_trial(trial, converged[row], stable[row], batch.positions[row],
-                                     batch.rattlers[row], batch.eigenvalues[row], batch.keys[row])
-                merged += 1
-                if should_stop is not None and should_stop():
+                    self.trial_state.append(self._add_state(
+                        trial, batch.positions[row], batch.rattlers[row], lam, batch.keys[row]))
+                    self.trial_distance.append(0.0)
+                row += 1
+                if self._saturation_row(batch.start, saturation) < row:  # saturated after it
                     break
-        finally:  # an interrupt in the loop (a signal) still leaves no Delta R unset
-            if deferred:
-                rows, states = (np.array(x) for x in zip(*deferred))
+        finally:  # an exception in the loop still leaves no Delta R unset
+            if deferred_rows:
+                firsts = deferred_states
                 found = paired_distances(
-                    self.scene, np.array([self.states.positions[k] for k in states]),
-                    batch.positions[rows], np.array([self.states.rattlers[k] for k in states]),
-                    batch.rattlers[rows], mirror=True)
-                for row, state, d in zip(rows.tolist(), states.tolist(), found.tolist()):
-                    self._distance(batch.start + row, state, d)
-        return merged
+                    self.scene, np.array([self.states.positions[k] for k in firsts]),
+                    batch.positions[deferred_rows],
+                    np.array([self.states.rattlers[k] for k in firsts]),
+                    batch.rattlers[deferred_rows], mirror=True)
+                for r, state, d in zip(deferred_rows, firsts, found.tolist()):
+                    self._distance(batch.start + r, state, d)
+        return row
+
+    def _saturation_row(self, start, saturation) -> float:
+        """The batch row (from trial ``start``) after which the catalog is saturated with
+        the trials done at least ``min_trials``, as it stands (inf without ``saturation`` or
+        before any state was sampled)."""
+        if saturation is None or self.last_new_trial < 0:
+            return math.inf
+        factor, min_trials = saturation
+        return max(min_trials, math.ceil(factor * (self.last_new_trial + 1))) - 1 - start
+
+    def _join_run(self, batch, row, end, entry, deferred_rows, deferred_states):
+        """Rows ``row .. end - 1``: non-MS trials, or MS ones joining a state known at the
+        batch's start that has been sampled before (their Delta R deferred)."""
+        if end <= row:
+            return
+        start = batch.start
+        self.trial_state.extend(entry[row:end])
+        self.trial_distance.extend([np.nan] * (end - row))
+        count, keys, graph_key = self.count, batch.keys, self.graph_key
+        for r in range(row, end):
+            state = entry[r]
+            if state >= 0:
+                count[state] += 1
+                if keys[r] != graph_key[state]:
+                    self.disagreements.append(start + r)
+                deferred_rows.append(r)
+                deferred_states.append(state)
+
+    def _merge_rows(self, batch, limit, saturation) -> int:
+        """Mirror images apart: each trial by :meth:`merge_trial` (the spectrum does not decide)."""
+        for row in range(limit):
+            self.merge_trial(batch.start + row, bool(batch.converged[row]), bool(batch.stable[row]),
+                             batch.positions[row], batch.rattlers[row], batch.eigenvalues[row],
+                             batch.keys[row])
+            if self._saturation_row(batch.start, saturation) <= row:
+                return row + 1
+        return limit
 
     # --- rebuilding (resume) -------------------------------------------------------------
     @classmethod

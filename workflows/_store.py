@@ -246,6 +246,7 @@ class CatalogStore:
         self.commits = int(group.attrs.get("n_commits", 0))
         self._arrays = None
         self.attrs = None  # the attributes read at opening, until the next commit
+        self._columns: dict = {}  # the per-state columns as this writer's last commit left them
 
     # --- creation and opening ------------------------------------------------------------
     @classmethod
@@ -375,7 +376,8 @@ class CatalogStore:
         ``trials_done // K`` starts), so a resume reads the row of its own commit. ``walk`` (an exploration, format /3) is a dict of the ``explore/``
         arrays' rows from row 0, each array grown and written from its stored length, and
         ``attrs["explore"]`` must hold their counts. Per-state columns that change after a
-        state is founded (count, spread, first trial, explored, gamma*) are rewritten whole.
+        state is founded (count, spread, first trial, explored, gamma*) are rewritten whole,
+        unless equal to what this writer's last commit wrote.
         A store of format /2 stays /2: arrays it lacks are not written.
         """
         h = self._handles()
@@ -397,14 +399,19 @@ class CatalogStore:
                     ("eigenvalues", np.array(catalog.eigenvalues[s0:s1])),
                     ("graph_key", np.array(catalog.graph_key[s0:s1], dtype=object))):
                 writes.append((f"states/{name}", s1, slice(s0, s1), values))
+        columns = {}
         if s1:
             for name, values, dtype in (("count", catalog.count, np.int64),
                                         ("spread", catalog.spread, np.float64),
                                         ("first_trial", catalog.first_trial, np.int64),
                                         ("explored", catalog.explored, bool),
                                         ("gamma_star", catalog.gamma_star, np.float64)):
-                if f"states/{name}" in h:
-                    writes.append((f"states/{name}", s1, slice(0, s1), np.asarray(values, dtype=dtype)))
+                if f"states/{name}" not in h:
+                    continue
+                columns[name] = values = np.asarray(values, dtype=dtype)
+                last = self._columns.get(name)
+                if last is None or not np.array_equal(last, values, equal_nan=dtype is np.float64):
+                    writes.append((f"states/{name}", s1, slice(0, s1), values))
         for name, values in (walk or {}).items():
             start = h[f"explore/{name}"].shape[0]
             if name in ("vertex_state", "dead_end_state"):
@@ -435,6 +442,7 @@ class CatalogStore:
                                       "n_commits": number, "wall_seconds": wall_seconds})
         self.commits = number
         self.attrs = None
+        self._columns = columns  # a column equal to its last commit's is not written again
         _maybe_kill("after-attrs", number)
 
 
