@@ -41,8 +41,9 @@ class SpectrumIndex:
     """In-memory index of state spectra; finds the lowest-numbered matching state.
 
     States are bucketed by length and sorted by the sum of their eigenvalues: two spectra that
-    match eigenvalue by eigenvalue have sums within ``len * tol``, so a look-up bisects to that
-    window and compares only the few spectra inside it (not a scan of all states).
+    match eigenvalue by eigenvalue have sums within ``len * tol`` (and their rounding), so a
+    look-up bisects to that window and compares only the few spectra inside it (not a scan of
+    all states).
 
     Parameters
     ----------
@@ -153,11 +154,20 @@ class SpectrumIndex:
             return []
         keys, ids = bucket
         key = float(lam.sum())
-        width = lam.size * self.tol
+        width = _half_width(key, lam.size, self.tol)
         lo = bisect.bisect_left(keys, key - width)
         hi = bisect.bisect_right(keys, key + width)
         return sorted(state for state in ids[lo:hi]
                       if np.all(np.abs(self._spectra[state] - lam) < self.tol))
+
+
+@jit
+def _half_width(total, n, tol):
+    """How far apart the sums of two matching spectra of ``n`` eigenvalues may lie: under
+    ``n tol``, widened by the rounding of the two sums (summed in different orders) so that
+    the window never loses a match; the rows inside it are compared eigenvalue by eigenvalue."""
+    width = n * tol
+    return width + 4.0 * n * 2.220446049250313e-16 * (abs(total) + width)
 
 
 @jit
@@ -168,7 +178,7 @@ def _first_match(keys, ids, spectra, lam, tol):
     total = 0.0
     for x in lam:
         total += x
-    width = lam.shape[0] * tol
+    width = _half_width(total, lam.shape[0], tol)
     lo = np.searchsorted(keys, total - width, side="left")
     hi = np.searchsorted(keys, total + width, side="right")
     best = -1

@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+import math
 import random
 import shutil
 import signal
@@ -133,6 +134,39 @@ def test_a_batch_merges_as_its_trials_do_one_by_one():
         for name in ("count", "spread", "first_trial", "last_new_trial", "violations",
                      "disagreements", "explored"):
             assert getattr(whole, name) == getattr(single, name), name
+
+
+def test_a_batch_out_of_order_is_refused_and_an_infinite_factor_never_saturates():
+    from mspackings.workflows._batch import run_batch
+    from mspackings.workflows._catalog import Catalog
+    first = run_batch(SCENE.to_dict(), {"name": "deposition"}, 0, 0, 30)
+    cat = Catalog(SCENE)
+    assert cat.merge_batch(first, saturation=(math.inf, 0)) == 30 and cat.last_new_trial >= 0
+    with pytest.raises(ValueError, match="expected 30, got a batch from 0"):
+        cat.merge_batch(first)
+    assert cat.trials_done == 30 and cat.merge_batch(first, stop=0) == 0
+
+
+def test_a_failure_inside_a_merge_commits_nothing_of_it(reference, tmp_path, client, monkeypatch):
+    # a batch half-merged (here KeyboardInterrupt with the signal handlers off, as a library
+    # caller may run it) must not reach the store: it keeps its last commit, and resumes
+    from mspackings.workflows._catalog import Catalog
+    path = tmp_path / "s"
+    run_campaign(SCENE, path, seed=SEED, client=client, batch_size=16, max_trials=64)
+    before = tree_digest(path)
+    merge = Catalog.merge_batch
+
+    def half_then_interrupt(self, batch, stop=None, saturation=None):
+        merge(self, batch, stop=batch.start + batch.size // 2)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(Catalog, "merge_batch", half_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(None, path, client=client, batch_size=16, max_trials=128,
+                     handle_signals=False)
+    assert tree_digest(path) == before
+    monkeypatch.setattr(Catalog, "merge_batch", merge)
+    run_campaign(None, path, client=client, batch_size=16)
+    assert_same_catalog(reference[0], path)
 
 
 def test_batch_size_and_worker_count_do_not_change_the_catalog(reference, tmp_path, env):

@@ -250,6 +250,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
             pass
 
     failure = None
+    merging = False  # still True when a failure came out of a merge
     unsaved = False
     try:
         if not done():
@@ -259,6 +260,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                 t = time.perf_counter()
                 merged_from = catalog.trials_done
                 busy.set()  # a batch is merged whole (or up to the stop), never cut by a signal
+                merging = True
                 try:
                     while (batch := plan.ready.get(catalog.trials_done)) is not None \
                             and not done():
@@ -268,6 +270,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                         plan.merged(batch, merged)
                 finally:
                     busy.clear()
+                merging = False
                 merge_seconds += time.perf_counter() - t
                 if interrupted.is_set():
                     raise CampaignInterrupted
@@ -286,7 +289,10 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
     except BaseException as exc:  # a runtime failure keeps what was merged
         failure = exc
     try:
-        final_commit()
+        if merging:  # a batch half-merged (an error, or KeyboardInterrupt without the
+            plan.cancel()  # handlers) is not committed: the store keeps its last commit
+        else:
+            final_commit()
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

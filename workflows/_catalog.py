@@ -263,9 +263,13 @@ class Catalog:
         has a higher number. The runs of trials between the others (no match yet: a new state,
         or one founded earlier in the batch; or an explored state never sampled) join the log
         at once, and their Delta R to their states' first packings are computed together at the
-        end (``paired_distances``, the numbers ``merge_trial`` gives one by one).
+        end (``paired_distances``, the numbers ``merge_trial`` gives one by one). A merge that
+        raises leaves the catalog part-merged: it is not to be committed (a campaign does not).
         """
         limit = batch.size if stop is None else max(0, min(batch.size, stop - batch.start))
+        if limit and batch.start != self.trials_done:
+            raise ValueError(f"trials must be merged in order: expected {self.trials_done}, "
+                             f"got a batch from {batch.start}")
         if not self.states.mirror:
             return self._merge_rows(batch, limit, saturation)
         converged = batch.converged[:limit]
@@ -280,39 +284,36 @@ class Catalog:
         entry = np.where(ms, known, np.where(converged, NOT_MS, NOT_CONVERGED)).tolist()
         deferred_rows, deferred_states = [], []  # joined, Delta R to come
         row = 0
-        try:
-            for event in np.flatnonzero(alone).tolist() + [limit]:
-                # the run up to the next row merged alone, cut after the first trial at
-                # which the catalog is saturated (the run cannot change that row)
-                last = max(row, self._saturation_row(batch.start, saturation))
-                end = min(event, last + 1)
-                self._join_run(batch, row, end, entry, deferred_rows, deferred_states)
-                row = end
-                if row > last or row == limit:
-                    break
-                trial, lam = batch.start + row, batch.eigenvalues[row]
-                state = self.states.spectra.find(lam) if known[row] < 0 else int(known[row])
-                if state >= 0:
-                    self._join(trial, state, batch.keys[row])
-                    deferred_rows.append(row)
-                    deferred_states.append(state)
-                else:
-                    self.trial_state.append(self._add_state(
-                        trial, batch.positions[row], batch.rattlers[row], lam, batch.keys[row]))
-                    self.trial_distance.append(0.0)
-                row += 1
-                if self._saturation_row(batch.start, saturation) < row:  # saturated after it
-                    break
-        finally:  # an exception in the loop still leaves no Delta R unset
-            if deferred_rows:
-                firsts = deferred_states
-                found = paired_distances(
-                    self.scene, np.array([self.states.positions[k] for k in firsts]),
-                    batch.positions[deferred_rows],
-                    np.array([self.states.rattlers[k] for k in firsts]),
-                    batch.rattlers[deferred_rows], mirror=True)
-                for r, state, d in zip(deferred_rows, firsts, found.tolist()):
-                    self._distance(batch.start + r, state, d)
+        for event in np.flatnonzero(alone).tolist() + [limit]:
+            # the run up to the next row merged alone, cut after the first trial at which
+            # the catalog is saturated (the run cannot move that trial)
+            last = max(row, self._saturation_row(batch.start, saturation))
+            end = min(event, last + 1)
+            self._join_run(batch, row, end, entry, deferred_rows, deferred_states)
+            row = end
+            if row > last or row == limit:
+                break
+            trial, lam = batch.start + row, batch.eigenvalues[row]
+            state = self.states.spectra.find(lam) if known[row] < 0 else int(known[row])
+            if state >= 0:
+                self._join(trial, state, batch.keys[row])
+                deferred_rows.append(row)
+                deferred_states.append(state)
+            else:
+                self.trial_state.append(self._add_state(
+                    trial, batch.positions[row], batch.rattlers[row], lam, batch.keys[row]))
+                self.trial_distance.append(0.0)
+            row += 1
+            if self._saturation_row(batch.start, saturation) < row:  # saturated after it
+                break
+        if deferred_rows:
+            found = paired_distances(
+                self.scene, np.array([self.states.positions[k] for k in deferred_states]),
+                batch.positions[deferred_rows],
+                np.array([self.states.rattlers[k] for k in deferred_states]),
+                batch.rattlers[deferred_rows], mirror=True)
+            for r, state, d in zip(deferred_rows, deferred_states, found.tolist()):
+                self._distance(batch.start + r, state, d)
         return row
 
     def _saturation_row(self, start, saturation) -> float:
@@ -322,7 +323,10 @@ class Catalog:
         if saturation is None or self.last_new_trial < 0:
             return math.inf
         factor, min_trials = saturation
-        return max(min_trials, math.ceil(factor * (self.last_new_trial + 1))) - 1 - start
+        needed = factor * (self.last_new_trial + 1)
+        if not math.isfinite(needed):  # an infinite factor never saturates (nor does NaN)
+            return math.inf
+        return max(min_trials, math.ceil(needed)) - 1 - start
 
     def _join_run(self, batch, row, end, entry, deferred_rows, deferred_states):
         """Rows ``row .. end - 1``: non-MS trials, or MS ones joining a state known at the
