@@ -286,7 +286,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                 submit()
     except CampaignInterrupted:
         pass
-    except BaseException as exc:  # a runtime failure keeps what was merged
+    except BaseException as exc:  # a runtime failure keeps what was merged whole
         failure = exc
     try:
         if merging:  # a batch half-merged (an error, or KeyboardInterrupt without the

@@ -2,8 +2,8 @@
 import, export, bench.
 
 Errors are one line, ``mspackings: error: ...``, never a traceback. Exit codes: 0 done; 1 a
-runtime failure after committing what was done; 2 bad input, a store of another format or in
-use; 130 on SIGINT or SIGTERM, after committing.
+runtime failure after committing what was done (not a batch half-merged); 2 bad input, a store
+of another format or in use; 130 on SIGINT or SIGTERM, after committing.
 """
 
 from __future__ import annotations
