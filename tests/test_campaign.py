@@ -247,6 +247,10 @@ def test_kill_9_at_random_moments_loses_nothing_committed(reference, tmp_path, e
 
 
 def test_sigint_commits_and_exits_130(tmp_path, env):
+    # a short campaign first compiles the kernels into the session's cache (run alone, the
+    # workers would otherwise still be compiling when the signal comes, 3 s in)
+    cli("campaign", str(tmp_path / "warm"), *CLI_SCENE, "--max-trials", "64", "--batch-size",
+        "32", "-q", env=env, check=0)
     store = tmp_path / "s"
     args = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())",
             "campaign", str(store), *CLI_SCENE, "--seed", "1", "--min-trials", "100000",
