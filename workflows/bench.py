@@ -512,11 +512,15 @@ def scaling(trials: int = 20_000, repeats: int = 3, out=sys.stdout):
             with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                               dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
                     Client(cluster) as client, tempfile.TemporaryDirectory() as tmp:
-                # a task for each worker (with 4 in flight per worker, 8 tasks reach both)
-                run_campaign(SCENE, os.path.join(tmp, "warm"), seed=1, client=client,
-                             batch_size=16, max_trials=128 * workers, saturation_factor=1e9,
-                             min_trials=0)
-                assert all(n for n in client.run(_tasks_done).values()), "a worker got no task"
+                # short tasks until every worker has run one (one task warms one worker)
+                for attempt in range(5):
+                    run_campaign(SCENE, os.path.join(tmp, f"warm{attempt}"), seed=1,
+                                 client=client, batch_size=16, max_trials=128 * workers,
+                                 saturation_factor=1e9, min_trials=0)
+                    if all(client.run(_tasks_done).values()):
+                        break
+                else:
+                    raise RuntimeError("the warm-up reached not every worker in 5 campaigns")
                 cpu, wall = time.process_time(), time.perf_counter()
                 time.sleep(2.0)
                 idle = (time.process_time() - cpu) / (time.perf_counter() - wall)
