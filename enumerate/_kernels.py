@@ -529,10 +529,26 @@ def _basin(target, p, geometry, walls, gravity, damping):
 
 
 @jit
-def _settles(pos, vel, target, p, time_left, lam, vec, lam0, size, root_stiff, root_free,
+def _offsets(pos, target, p, vec, out):
+    """``out[k] = v_k . M^(1/2) (pos - target)``: the mass-weighted displacement from
+    ``target`` along each mode of D there (what :func:`_settles` and :func:`_heads_to` share)."""
+    mass = p.mass
+    n = pos.shape[0]
+    for k in range(2 * n):
+        q = 0.0
+        for a in range(2 * n):
+            w = math.sqrt(mass[a // 2])
+            q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
+        out[k] = q
+    return out
+
+
+@jit
+def _settles(offset, vel, p, time_left, lam, vec, lam0, size, root_stiff, root_free,
              sliding, room, reach):
-    """Whether damped dynamics from (pos, vel) must end at ``target``, whose basin
-    (:func:`_basin`, not a saddle) is given: the bound of :func:`_settles_at`, gap by gap.
+    """Whether damped dynamics from a point at ``offset`` (:func:`_offsets`) from ``target``
+    with velocities ``vel`` must end at ``target``, whose basin (:func:`_basin`, not a saddle)
+    is given: the bound of :func:`_settles_at`, gap by gap.
 
     Free slides (every zero mode a slider's x, ``room`` >= 0) are not held against the time
     left. The motion's whole harmonic energy ``E_all`` (stiff modes and slides) bounds every
@@ -547,16 +563,14 @@ def _settles(pos, vel, target, p, time_left, lam, vec, lam0, size, root_stiff, r
     against ``time_left``.
     """
     mass = p.mass
-    n = pos.shape[0]
+    n = vel.shape[0]
     energy = 0.0
     drift2 = 0.0
     for k in range(2 * n):
         c = 0.0
-        q = 0.0
         for a in range(2 * n):
-            w = math.sqrt(mass[a // 2])
-            c += vec[a, k] * w * vel[a // 2, a % 2]
-            q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
+            c += vec[a, k] * math.sqrt(mass[a // 2]) * vel[a // 2, a % 2]
+        q = offset[k]
         if lam[k] <= lam0:
             drift2 += c * c
         else:
@@ -586,26 +600,24 @@ HEADING_FLOOR = 1e-9
 
 
 @jit
-def _heads_to(pos, force, target, p, lam, vec, lam0):
-    """Whether Newton's step from ``pos`` (conservative forces ``force``) leads to ``target``:
-    in the stiff modes of D at ``target``, with ``q`` the mass-weighted displacement from it
-    and ``y = (v_k . M^(-1/2) F) / lambda_k`` the step, ``|q + y| <= HEADING_AGREEMENT |q|``
+def _heads_to(offset, force, p, lam, vec, lam0):
+    """Whether Newton's step from a point at ``offset`` (:func:`_offsets`) from ``target``,
+    with conservative forces ``force``, leads to ``target``: in the stiff modes of D at
+    ``target``, with ``q`` the mass-weighted displacement from it (``offset``) and ``y = (v_k . M^(-1/2) F) / lambda_k`` the step, ``|q + y| <= HEADING_AGREEMENT |q|``
     (or ``|q + y| <= HEADING_FLOOR``). Near ``target`` F = -H q to first order and ``q + y``
     is of order ``|q|^2``; near another balanced point of the same network (a second minimum
     on the far side of a saddle) the step leads there and ``|q + y|`` is about ``|q|``."""
     mass = p.mass
-    n = pos.shape[0]
+    n = force.shape[0]
     miss = 0.0
     way = 0.0
     for k in range(2 * n):
         if lam[k] <= lam0:
             continue
-        q = 0.0
+        q = offset[k]
         f = 0.0
         for a in range(2 * n):
-            w = math.sqrt(mass[a // 2])
-            q += vec[a, k] * w * (pos[a // 2, a % 2] - target[a // 2, a % 2])
-            f += vec[a, k] * force[a // 2, a % 2] / w
+            f += vec[a, k] * force[a // 2, a % 2] / math.sqrt(mass[a // 2])
         y = f / lam[k]
         miss += (q + y) * (q + y)
         way += q * q
@@ -639,7 +651,8 @@ def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, dampin
     basin = _basin(target, p, geometry, walls, gravity, damping)
     if basin[0]:
         return False  # a saddle: no basin to settle in
-    return _settles(pos, vel, target, p, time_left, *basin[1:])
+    offset = _offsets(pos, target, p, basin[2], np.empty(2 * pos.shape[0]))
+    return _settles(offset, vel, p, time_left, *basin[1:])
 
 
 @jit_borrowing
@@ -815,6 +828,7 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_eve
     tried = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
     solved = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
     target = np.empty((n, 2))
+    offset = np.empty(2 * n)  # from target, along its modes
     have_before = have_tried = have_target = False
     saddle = True
     m = n * (n - 1) // 2 + n * n_walls
@@ -841,8 +855,9 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_eve
             _overlaps(pos, p, now[0], now[1], geometry, walls, gravity, damping)
             if have_target and not saddle and _same_network(now[0], now[1], solved[0],
                                                             solved[1]) and \
-                    _heads_to(pos, fc, target, p, basin[0], basin[1], basin[2]):
-                if _settles(pos, vel, target, p, (max_steps - step) * dt, *basin):
+                    _heads_to(_offsets(pos, target, p, basin[1], offset), fc, p, basin[0],
+                              basin[1], basin[2]):
+                if _settles(offset, vel, p, (max_steps - step) * dt, *basin):
                     pos[:, :] = target
                     vel[:, :] = 0.0
                     worst = _conservative_forces(pos, p, fc, geometry, walls, gravity, damping)
@@ -863,8 +878,8 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_eve
                     found = _basin(target, p, geometry, walls, gravity, damping)
                     saddle = found[0]
                     basin = found[1:]
-                    if not saddle and _settles(pos, vel, target, p, (max_steps - step) * dt,
-                                               *basin):
+                    if not saddle and _settles(_offsets(pos, target, p, basin[1], offset), vel,
+                                               p, (max_steps - step) * dt, *basin):
                         pos[:, :] = target
                         vel[:, :] = 0.0
                         worst = _conservative_forces(pos, p, fc, geometry, walls, gravity,

@@ -27,6 +27,12 @@ def _rattlers(scene, positions, rattlers):
     return r
 
 
+def _rattler_counts(species, rattlers) -> np.ndarray:
+    """(..., 2): the rattlers of each species (small, large) of a mask or of a (R, n) stack;
+    Delta R is defined between two packings only where these agree."""
+    return np.stack([(rattlers & (species == s)).sum(axis=-1) for s in (0, 1)], axis=-1)
+
+
 def _cost(scene, a, b, ra, rb):
     """Squared distances between non-rattlers of ``a`` and ``b`` (inf across species)."""
     species = scene.species
@@ -107,8 +113,7 @@ def distance(scene: Scene, a, b, *, rattlers_a=None, rattlers_b=None, mirror: bo
             raise ValueError(f"{name} must have shape ({scene.n}, 2), got {p.shape}")
     ra = _rattlers(scene, a, rattlers_a)
     rb = _rattlers(scene, b, rattlers_b)
-    species = scene.species
-    if np.any(np.bincount(species[ra], minlength=2) != np.bincount(species[rb], minlength=2)):
+    if np.any(_rattler_counts(scene.species, ra) != _rattler_counts(scene.species, rb)):
         return math.inf
     return math.sqrt(_squared_min(scene, a, b, ra, rb, mirror))
 
@@ -131,17 +136,14 @@ def distance_from(scene: Scene, a, *, rattlers_a=None, mirror: bool = True):
     if a.shape != (scene.n, 2):
         raise ValueError(f"a must have shape ({scene.n}, 2), got {a.shape}")
     ra = _rattlers(scene, a, rattlers_a)
-    species = scene.species
-    large = int(species[ra].sum())
-    small = int(ra.sum()) - large
+    counts = _rattler_counts(scene.species, ra)
 
     def f(b, rattlers_b=None) -> float:
         b = np.ascontiguousarray(b, dtype=np.float64)
         if b.shape != (scene.n, 2):
             raise ValueError(f"b must have shape ({scene.n}, 2), got {b.shape}")
         rb = _rattlers(scene, b, rattlers_b)
-        b_large = int(species[rb].sum())
-        if b_large != large or int(rb.sum()) - b_large != small:
+        if np.any(_rattler_counts(scene.species, rb) != counts):
             return math.inf
         return math.sqrt(_squared_min(scene, a, b, ra, rb, mirror))
 
@@ -186,8 +188,7 @@ def paired_distances(scene: Scene, a, b, rattlers_a, rattlers_b, *,
             raise ValueError(f"{name} must have shape ({wanted}), got {x.shape}")
     out = np.full(rows, np.inf)
     species = scene.species
-    large_a, large_b = (ra & (species == 1)).sum(axis=1), (rb & (species == 1)).sum(axis=1)
-    same = (large_a == large_b) & (ra.sum(axis=1) == rb.sum(axis=1))
+    same = np.all(_rattler_counts(species, ra) == _rattler_counts(species, rb), axis=1)
     if type(scene.cell).images is not Boundary.images:  # images that follow the reference
         for r in np.flatnonzero(same):
             out[r] = math.sqrt(_squared_min(scene, a[r], b[r], ra[r], rb[r], mirror))

@@ -142,7 +142,7 @@ def test_a_batch_out_of_order_is_refused_and_an_infinite_factor_never_saturates(
     first = run_batch(SCENE.to_dict(), {"name": "deposition"}, 0, 0, 30)
     cat = Catalog(SCENE)
     assert cat.merge_batch(first, saturation=(math.inf, 0)) == 30 and cat.last_new_trial >= 0
-    with pytest.raises(ValueError, match="expected 30, got a batch from 0"):
+    with pytest.raises(ValueError, match="expected 30, got 0"):
         cat.merge_batch(first)
     assert cat.trials_done == 30 and cat.merge_batch(first, stop=0) == 0
 

@@ -207,8 +207,7 @@ class Catalog:
 
     def merge_trial(self, trial, converged, stable, positions, rattlers, eigenvalues, key):
         """Merge one trial; must be called for trial == trials_done (strict order)."""
-        if trial != self.trials_done:
-            raise ValueError(f"trials must be merged in order: expected {self.trials_done}, got {trial}")
+        self._check_order(trial)
         if not converged:
             self.trial_state.append(NOT_CONVERGED)
             self.trial_distance.append(np.nan)
@@ -223,12 +222,20 @@ class Catalog:
                 # its spectrum's state is neither it nor its mirror image: what the spread
                 # check would have flagged had the spectrum decided alone
                 self.violations.append(trial)
-            state = self._add_state(trial, positions, rattlers, eigenvalues, key)
-            self.trial_state.append(state)
-            self.trial_distance.append(0.0)
+            self._found(trial, positions, rattlers, eigenvalues, key)
             return
         self._join(trial, state, key)
         self._distance(trial, state, d)
+
+    def _check_order(self, trial):
+        if trial != self.trials_done:
+            raise ValueError(f"trials must be merged in order: expected {self.trials_done}, "
+                             f"got {trial}")
+
+    def _found(self, trial, positions, rattlers, eigenvalues, key):
+        """Trial ``trial`` founds a new state: its first packing, at Delta R 0."""
+        self.trial_state.append(self._add_state(trial, positions, rattlers, eigenvalues, key))
+        self.trial_distance.append(0.0)
 
     def _join(self, trial, state, key):
         """Trial ``trial`` joins a known state (its Delta R follows, :meth:`_distance`)."""
@@ -267,9 +274,8 @@ class Catalog:
         raises leaves the catalog part-merged: it is not to be committed (a campaign does not).
         """
         limit = batch.size if stop is None else max(0, min(batch.size, stop - batch.start))
-        if limit and batch.start != self.trials_done:
-            raise ValueError(f"trials must be merged in order: expected {self.trials_done}, "
-                             f"got a batch from {batch.start}")
+        if limit:
+            self._check_order(batch.start)
         if not self.states.mirror:
             return self._merge_rows(batch, limit, saturation)
         converged = batch.converged[:limit]
@@ -300,9 +306,8 @@ class Catalog:
                 deferred_rows.append(row)
                 deferred_states.append(state)
             else:
-                self.trial_state.append(self._add_state(
-                    trial, batch.positions[row], batch.rattlers[row], lam, batch.keys[row]))
-                self.trial_distance.append(0.0)
+                self._found(trial, batch.positions[row], batch.rattlers[row], lam,
+                            batch.keys[row])
             row += 1
             if self._saturation_row(batch.start, saturation) < row:  # saturated after it
                 break
