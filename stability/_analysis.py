@@ -41,6 +41,10 @@ def _contact_force(scene: Scene, contact_force):
     return scene.contact_force_threshold if contact_force is None else float(contact_force)
 
 
+def _force_tolerance(scene: Scene, force_tolerance):
+    return FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+
+
 def hessian(scene: Scene, positions, *, contact_force: float | None = None,
             rattlers=None) -> np.ndarray:
     """Hessian (2n, 2n) of the pair and wall energy over the model's (docs/model.md) contacts.
@@ -257,7 +261,7 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
 def _compiled_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analysis:
     """:func:`analyze` by the compiled MS test (``kernels_for(scene).stability``), for boundaries
     without trivial zero modes; :func:`_numpy_analysis` is its reference (tests)."""
-    tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+    tol = _force_tolerance(scene, force_tolerance)
     outcome, worst, pairs, walls, rattler, lam = kernels_for(scene).stability(
         pos, scene.params, _root_masses(scene), float(scene.gamma),
         _contact_force(scene, contact_force), tol, RATTLER_WEIGHT)
@@ -308,7 +312,7 @@ def analyze_batch(scene: Scene, positions, use=None, *, contact_force: float | N
     if not scene.cell.zero_modes:
         pairs = np.empty((b * (n * (n - 1) // 2), 2), dtype=np.int64)
         walls = np.empty((b * n * n_walls, 2), dtype=np.int64)
-        tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+        tol = _force_tolerance(scene, force_tolerance)
         used_pairs, used_walls = kernels_for(scene).stability_batch(
             pos, use, scene.params, _root_masses(scene), float(scene.gamma),
             _contact_force(scene, contact_force), tol, RATTLER_WEIGHT, outcome, max_force,
@@ -383,7 +387,7 @@ def _numpy_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analys
     pairs, walls, _, _ = contacts(scene, pos, contact_force=contact_force)
     no_rattlers = np.zeros(scene.n, dtype=bool)
     empty = np.zeros(0)
-    tol = FORCE_SLACK * scene.fmax if force_tolerance is None else float(force_tolerance)
+    tol = _force_tolerance(scene, force_tolerance)
     if not worst < tol:
         return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst, names)
     eig = np.linalg.eigh(dynamical_matrix(scene, pos, contact_force=contact_force))
