@@ -9,7 +9,8 @@ reproducible batches of trials (:func:`run_trials`); the vibrated-bed protocol
 The model itself is public too, for the stability and graph layers (docs/model.md,
 *Interactions* and *Scene*): the pair and wall laws (:func:`pair_force`, :func:`wall_force`, ...),
 the kernels' parameter bundle :class:`Params` (``Scene.params``), the compiled kernels of a scene
-(:func:`kernels_for`), the boundary interface :class:`Boundary` with its registry
+(:func:`kernels_for`), a symmetric eigensolver whose bits depend on no BLAS build
+(:func:`symmetric_eigen`), the boundary interface :class:`Boundary` with its registry
 :data:`BOUNDARIES`, :func:`register_boundary` and the compiled :func:`displacement` it
 dispatches, the model's boundary :class:`Walls`
 (``Scene.cell``), and the project's compiler settings :func:`jit`.
@@ -18,6 +19,7 @@ dispatches, the model's boundary :class:`Walls`
 from ._boundary import BOUNDARIES, Boundary, displacement
 from ._boundary import register as register_boundary
 from ._walls import Walls
+from ._eigen import symmetric_eigen, symmetric_eigenvalues
 from ._jit import jit
 from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, kernels_for, zero_tolerance
 from ._model import (Params, pair_compliance, pair_energy, pair_force, pair_stiffness,
@@ -41,7 +43,7 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
-    "Params", "kernels_for", "jit",
+    "Params", "kernels_for", "jit", "symmetric_eigen", "symmetric_eigenvalues",
     "Boundary", "Walls", "BOUNDARIES", "register_boundary", "displacement",
     "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",
     "wall_energy", "wall_force", "wall_stiffness", "wall_compliance",

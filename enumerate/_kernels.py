@@ -5,7 +5,9 @@ whether walls, gravity and damping are present) is passed as an integer and thre
 :func:`kernels` freezes into compile-time literals: each structure gets its own machine code,
 and a kernel without walls carries no wall terms, while every numeric parameter travels at run
 time in one :class:`~._model.Params` bundle (``Scene.params``), so a sweep over gamma compiles
-nothing new. No fastmath and no parallel reductions: a trial is bit-identical wherever it runs.
+nothing new. No fastmath, no parallel reductions and no LAPACK (the eigenproblems are
+:mod:`._eigen`'s): a trial's bits follow from IEEE double arithmetic alone (docs/model.md,
+*Reproducibility*).
 
 Model (docs/model.md, *Interactions*): the pair and wall laws are those of :mod:`._model`, the
 geometry (displacements, wall gaps and normals) the scene's boundary's, through the compiled
@@ -24,6 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ._boundary import displacement, wall_gaps, wall_normals
+from ._eigen import symmetric_eigen, symmetric_eigenvalues
 from ._jit import jit, jit_borrowing
 from ._model import (pair_energy, pair_force, pair_push, pair_stiffness, pair_stress,
                      pair_touches, wall_energy, wall_force, wall_stiffness)
@@ -326,7 +329,7 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
         for a in range(2 * m):
             for c in range(2 * m):
                 dmat[a, c] = hess[rows[a], rows[c]] * (root_mass[rows[a]] * root_mass[rows[c]])
-        lam, vec = np.linalg.eigh(dmat)
+        lam, vec = symmetric_eigen(dmat)
         lam0 = zero_tolerance(gamma, max(abs(lam[0]), abs(lam[-1])))
         if m == n and lam[0] < -lam0:
             return NEGATIVE, worst, pairs, wall, rattler, np.zeros(0)
@@ -417,7 +420,7 @@ def _basin(target, p, geometry, walls, gravity, damping):
     """
     mass, diam = p.mass, p.diam
     n = target.shape[0]
-    lam, vec = np.linalg.eigh(_mass_weighted_hessian(target, p, geometry, walls, gravity, damping))
+    lam, vec = symmetric_eigen(_mass_weighted_hessian(target, p, geometry, walls, gravity, damping))
     lam0 = zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1])))
     n_walls = len(wall_normals(geometry, p.cell)) if walls else 0
     m = n * (n - 1) // 2 + n * n_walls
@@ -708,7 +711,7 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
     for _ in range(max_iter):
         if fresh:
             _hessian(x, p, 0.0, keep, hess, geometry, walls, gravity, damping)
-            lam, vec = np.linalg.eigh(hess)
+            lam, vec = symmetric_eigen(hess)
             cut = NEWTON_RCOND * max(abs(lam[0]), abs(lam[-1]))
         step[:] = 0.0
         for k in range(2 * n):
@@ -735,7 +738,7 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
         if worst < fmax * fmax:
             if minimum_only:
                 dmat = _mass_weighted_hessian(x, p, geometry, walls, gravity, damping)
-                lam = np.linalg.eigvalsh(dmat)
+                lam = symmetric_eigenvalues(dmat)
                 if lam[0] < -zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1]))):
                     return False
             pos[:, :] = x

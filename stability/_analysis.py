@@ -9,7 +9,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, kernels_for,
-                                  zero_tolerance)
+                                  symmetric_eigen, zero_tolerance)
 
 __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "analyze_batch",
            "Analyses", "zero_tolerance",
@@ -240,7 +240,7 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
             return rattler, None
         if rattler.any():
             dmat = dynamical_matrix(scene, pos, contact_force=contact_force, rattlers=rattler)
-            lam, vec = np.linalg.eigh(_sub(dmat, active))
+            lam, vec = symmetric_eigen(_sub(dmat, active))
         else:
             lam, vec = eig
         count = np.bincount(pairs[active[pairs[:, 0]] & active[pairs[:, 1]]].ravel(), minlength=n)
@@ -390,7 +390,7 @@ def _numpy_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analys
     tol = _force_tolerance(scene, force_tolerance)
     if not worst < tol:
         return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst, names)
-    eig = np.linalg.eigh(dynamical_matrix(scene, pos, contact_force=contact_force))
+    eig = symmetric_eigen(dynamical_matrix(scene, pos, contact_force=contact_force))
     lam_all = eig[0]
     if lam_all[0] < -zero_tolerance(scene.gamma, max(abs(lam_all[0]), abs(lam_all[-1]))):
         return Analysis(False, no_rattlers, empty, pairs, walls, NEGATIVE, worst, names)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from mspackings.enumerate import (Relaxed, Scene, constraint_labels, constraints, minimize,
-                                  pair_compliance, relax, wall_compliance)
+                                  pair_compliance, relax, symmetric_eigen, wall_compliance)
 
 from ._analysis import _sub, analyze, dynamical_matrix
 
@@ -129,7 +129,7 @@ def escape_moves(scene: Scene, positions, modes: int = ESCAPE_MODES,
         return []
     keep = ~analysis.rattlers
     dmat = _sub(dynamical_matrix(scene, pos, rattlers=analysis.rattlers), keep)
-    _, vectors = np.linalg.eigh(dmat)
+    _, vectors = symmetric_eigen(dmat)
     mass = np.repeat(scene.masses[keep], 2)
     radius = 0.5 * scene.diameters
     out = []

@@ -3,11 +3,14 @@
 import hashlib
 import json
 import math
+import queue
 import random
+import re
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -247,25 +250,29 @@ def test_kill_9_at_random_moments_loses_nothing_committed(reference, tmp_path, e
 
 
 def test_sigint_commits_and_exits_130(tmp_path, env):
-    # a short campaign first compiles the kernels into the session's cache (run alone, the
-    # workers would otherwise still be compiling when the signal comes, 3 s in)
-    cli("campaign", str(tmp_path / "warm"), *CLI_SCENE, "--max-trials", "64", "--batch-size",
-        "32", "-q", env=env, check=0)
+    """SIGINT once a batch is merged (seen in the -v progress lines, a line a merge; nothing is
+    committed before the signal with a 1000 s commit interval): exit 130, the merged trials
+    committed."""
     store = tmp_path / "s"
     args = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())",
             "campaign", str(store), *CLI_SCENE, "--seed", "1", "--min-trials", "100000",
-            "--commit-interval", "1000", "--batch-size", "32", "-q"]  # batches merged in 3 s
+            "--commit-interval", "1000", "--batch-size", "32", "-v"]
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    for _ in range(600):
-        time.sleep(0.1)
-        if (store / "zarr.json").exists():
-            break
-    time.sleep(3.0)
+    lines = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stderr] + [lines.put(None)],
+                     daemon=True).start()
+    merged, seen = 0, []
+    while merged == 0:
+        line = lines.get(timeout=600)  # a deadline for a failure, not a wait for the event
+        assert line is not None, "".join(seen)
+        seen.append(line)
+        found = re.match(r"trials\s+(\d+)", line)
+        merged = int(found.group(1)) if found else 0
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, "".join(seen)
     assert "interrupted" in out
-    assert open_catalog(store).attrs["trials_done"] > 0
+    assert open_catalog(store).attrs["trials_done"] >= merged
 
 
 def test_resume_takes_options_from_the_store_and_refuses_others(reference, tmp_path, env):

@@ -1,27 +1,25 @@
-"""Behaviour kept across refactors: stores bit-identical to the ones the engine made before.
+"""Behaviour kept across refactors and hosts: campaigns that reproduce stored reference stores.
 
-The digests below are of stores made by running these same campaigns, hashing every stored
-array a campaign's result depends on: the per-trial log (state, Delta R) and the states
-(positions, rattlers, eigenvalues, counts, first trials, network keys, spreads). Wall times are
-left out (they are the only stored values that legitimately differ between runs). A change to
-the engine, the identity rule or the store that moves any bit of any trial fails here; such a
-change must come with its own statistical test and a new digest, argued in its commit.
+Each reference (``data/digest_<name>.npz``, written by ``data/digest_reference.py`` from a store
+of the campaign below) holds a sha256 of the store's *discrete* content, which must match
+exactly, and its *floating-point* columns, which must match within a tolerance argued from the
+physics (docs/model.md, *Reproducibility*):
 
-History: the first digests were computed at commit b859972, before the architecture change of
-issue 12, and held through it (commits 2e9ebcc and 074ab17, the boundary as one module). The
-second set was of issue 13's first faster engine (ef96e70: the settling test per gap, dt = 1/10
-of the shortest contact period). The present ones are of its second (the two-block start
-sampler, the force kernel's f/r form, the Newton finish looking at the network every 20 steps
-with free slides not held against the time left), whose state distribution equals 400d3fd's
-within sampling error: ``python -m mspackings.workflows.bench change --before DIR`` with DIR
-holding 400d3fd's ``enumerate/`` (README, *Throughput*).
+- exact: the trial-to-state log (every trial's state, or why it is none), the states' counts,
+  first trials, rattlers and network keys, the trials done, the number of states, the newest
+  state's trial and the saturation flag. A change of the engine that moves any trial to another
+  state (a time step changed by one part in 1e6 moves about 5 % of them) fails here;
+- within a tolerance: the states' positions (non-rattlers; a rattler's position carries no
+  meaning), eigenvalues and spreads, and each trial's Delta R.
 
-Floating point: the kernels use no fastmath and no parallel reductions, and NumPy's generators
-are bit-reproducible, so the digests hold on any x86-64 host with the pinned dependencies
-(pynauty's version is pinned too: the network keys carry its labelling).
+The engine computes with IEEE double arithmetic alone (no BLAS, no fastmath, no libm call in a
+trial), so on the hosts tried the floats agree bit for bit as well; the tolerances are what the
+physics lets two correct relaxations of the same trial differ by, so that the suite stays a
+check of the physics on a host whose last bits differ.
 """
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,31 +27,27 @@ import pytest
 from mspackings.enumerate import Scene
 from mspackings.workflows import open_catalog, run_campaign
 
-N4 = Scene(n=4, width=2.65)  # the embedded default scene of ``mspackings campaign STORE``
-N7 = Scene(n=7, width=4.25314, height=4.25314)
-
-#: (scene, trials or None for the whole saturated campaign) -> sha256 of the store
-DIGESTS = {
-    ("n4", 4000):
-        "8fbec95dfcff870eca280a4e6ebb8f023cf2a4f8e2de350e83bfe7a5c342c8d3",
-    ("n7", 1000):
-        "e8849d98a841c65894782f516d4d066847d0fdf6f4ed84906c79939ce884feac",
-    ("n4", None):
-        "7886a9f7ce00a3e7beaa6b5f48d521267e40785bdd3b1133f41ba1d97a48b66a",
-    ("n7", 20000):
-        "dbcda29aa4b84783e88576c87b6c7b41624ed1bcf8def070f98d2136091447e8",
+DATA = Path(__file__).parent / "data"
+SCENES = {
+    "n4": Scene(n=4, width=2.65),  # the embedded default scene of ``mspackings campaign STORE``
+    "n7": Scene(n=7, width=4.25314, height=4.25314),
 }
+#: Rounding of one coordinate, in units of ulp(max(width, height)): a few operations' worth.
+POSITION_ROUNDING_ULP = 64
+#: Bound on |d lambda / d x| for D (eps / (m_s sigma_s^3)): a pair block of the Hessian moves by
+#: at most 2 k_n |dn| <= 2.1 |dx_ij| (k_n = 1 / s^2 <= 1, r >= 0.99 s) and |dx_ij| <= 2 |dx|;
+#: a row of D meets at most 7 contacts, each block twice: 2 * 7 * 4.2 < 64 (Gershgorin).
+EIGENVALUE_LIPSCHITZ = 64.0
+#: Rounding of an eigenvalue by a backward-stable solver, in units of eps * max |lambda|.
+EIGENVALUE_ROUNDING_EPS = 100.0
 
 
-def store_digest(path) -> str:
-    """sha256 over the store's trial log and states, in a fixed order and byte layout."""
-    stored = open_catalog(path)
+def discrete_digest(stored) -> str:
+    """sha256 of what must be identical on any host: the trial log, the states' counts, first
+    trials, rattlers and network keys, and the campaign's counters."""
     h = hashlib.sha256()
-    columns = [("trials", "state", "<i4"), ("trials", "distance", "<f8"),
-               ("states", "positions", "<f8"), ("states", "rattlers", "?"),
-               ("states", "eigenvalues", "<f8"), ("states", "count", "<i8"),
-               ("states", "first_trial", "<i8"), ("states", "spread", "<f8")]
-    for group, name, dtype in columns:
+    for group, name, dtype in [("trials", "state", "<i4"), ("states", "rattlers", "?"),
+                               ("states", "count", "<i8"), ("states", "first_trial", "<i8")]:
         values = np.ascontiguousarray(getattr(stored, group)[name], dtype=dtype)
         h.update(f"{group}/{name}{values.shape}".encode())
         h.update(values.tobytes())
@@ -63,21 +57,65 @@ def store_digest(path) -> str:
     return h.hexdigest()
 
 
-def _campaign_digest(tmp_path, client, name, trials):
-    scene = {"n4": N4, "n7": N7}[name]
-    limits = {} if trials is None else {"max_trials": trials, "min_trials": trials}
-    run_campaign(scene, tmp_path / "store", seed=0, client=client, commit_interval=0,
+def position_tolerance(scene, eigenvalues) -> np.ndarray:
+    """Per state: how far two relaxations of one trial, each with every net force below fmax,
+    may lie apart. Both are balanced points of the same network to within a force of
+    ``sqrt(n) fmax`` (2-norm), so they differ by at most ``2 sqrt(n) fmax / lambda_min(H)``,
+    and ``lambda_min(H) >= m_s lambda_min(D)`` (H = M^(1/2) D M^(1/2), m_s = 1 the lightest
+    mass); plus the rounding of the coordinates themselves."""
+    lam_min = np.nanmin(eigenvalues, axis=1)
+    ulp = np.spacing(max(scene.width, scene.height))
+    return 2.0 * np.sqrt(scene.n) * scene.fmax / lam_min + POSITION_ROUNDING_ULP * ulp
+
+
+def assert_matches_reference(path, name) -> None:
+    """The store at ``path`` against ``data/digest_<name>.npz``: exact, then within tolerance."""
+    stored = open_catalog(path)
+    ref = np.load(DATA / f"digest_{name}.npz")
+    assert discrete_digest(stored) == str(ref["digest"]), "a trial or a state changed"
+    scene = SCENES[name.split("-")[0]]
+    st = stored.states
+    tol = position_tolerance(scene, ref["eigenvalues"])
+    keep = ~ref["rattlers"]
+    shift = np.abs(np.asarray(st["positions"]) - ref["positions"]).max(axis=2)
+    assert np.all(np.where(keep, shift, 0.0) <= tol[:, None]), "positions moved"
+    lam = np.asarray(st["eigenvalues"])
+    # tol bounds the 2-norm of a packing's shift, so each coordinate's too (docstring above)
+    lam_tol = (EIGENVALUE_LIPSCHITZ * tol
+               + EIGENVALUE_ROUNDING_EPS * np.finfo(float).eps * np.nanmax(ref["eigenvalues"], axis=1))
+    assert np.array_equal(np.isnan(lam), np.isnan(ref["eigenvalues"]))
+    assert np.all(np.nan_to_num(np.abs(lam - ref["eigenvalues"])) <= lam_tol[:, None]), \
+        "eigenvalues moved"
+    # a trial's Delta R and a state's spread each compare two packings of one state: each may
+    # have moved by tol
+    spread = np.asarray(st["spread"])
+    assert np.array_equal(np.isnan(spread), np.isnan(ref["spread"]))
+    assert np.all(np.nan_to_num(np.abs(spread - ref["spread"])) <= 2.0 * tol), "spreads moved"
+    trial_state = np.asarray(stored.trials["state"])
+    distance = np.asarray(stored.trials["distance"])
+    assert np.array_equal(np.isfinite(distance), np.isfinite(ref["distance"]))
+    finite = np.isfinite(distance)
+    gap = np.abs(distance[finite] - ref["distance"][finite])
+    assert np.all(gap <= 2.0 * tol[trial_state[finite]]), "Delta R moved"
+
+
+def run_reference_campaign(tmp_path, client, name):
+    """The campaign of reference ``name`` (``n4-4000``: scene n4, 4000 trials; ``n4-None``:
+    until saturated), seed 0, into ``tmp_path / name``."""
+    scene, trials = name.split("-")
+    limits = {} if trials == "None" else {"max_trials": int(trials), "min_trials": int(trials)}
+    path = tmp_path / name
+    run_campaign(SCENES[scene], path, seed=0, client=client, commit_interval=0,
                  handle_signals=False, **limits)
-    return store_digest(tmp_path / "store")
+    return path
 
 
-@pytest.mark.parametrize("name, trials", [("n4", 4000), ("n7", 1000)])
-def test_short_campaigns_are_bit_identical_to_the_stored_digest(tmp_path, client, name, trials):
-    assert _campaign_digest(tmp_path, client, name, trials) == DIGESTS[(name, trials)]
+@pytest.mark.parametrize("name", ["n4-4000", "n7-1000"])
+def test_short_campaigns_reproduce_the_stored_reference(tmp_path, client, name):
+    assert_matches_reference(run_reference_campaign(tmp_path, client, name), name)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, trials", [("n4", None), ("n7", 20000)])
-def test_default_and_n7_campaigns_are_bit_identical_to_the_stored_digest(tmp_path, client, name,
-                                                                         trials):
-    assert _campaign_digest(tmp_path, client, name, trials) == DIGESTS[(name, trials)]
+@pytest.mark.parametrize("name", ["n4-None", "n7-20000"])
+def test_default_and_n7_campaigns_reproduce_the_stored_reference(tmp_path, client, name):
+    assert_matches_reference(run_reference_campaign(tmp_path, client, name), name)
