@@ -13,15 +13,18 @@ the kernels' parameter bundle :class:`Params` (``Scene.params``), the compiled k
 (:func:`symmetric_eigen`), the boundary interface :class:`Boundary` with its registry
 :data:`BOUNDARIES`, :func:`register_boundary` and the compiled :func:`displacement` it
 dispatches, the model's boundary :class:`Walls`
-(``Scene.cell``), and the project's compiler settings :func:`jit`.
+(``Scene.cell``), and the project's compiler settings :func:`jit` with its on-disk cache
+(:func:`compiled_before`, :func:`cache_folder`). The compiled force field that kernels of the
+higher layers call is :mod:`mspackings.enumerate.compiled`.
 """
 
 from ._boundary import BOUNDARIES, Boundary, displacement
 from ._boundary import register as register_boundary
 from ._walls import Walls
 from ._eigen import symmetric_eigen, symmetric_eigenvalues
-from ._jit import jit
-from ._kernels import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, kernels_for, zero_tolerance
+from ._jit import cache_folder, compiled_before, jit
+from ._forcefield import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, zero_tolerance
+from ._kernels import kernels_for
 from ._model import (Params, pair_compliance, pair_energy, pair_force, pair_stiffness,
                      pair_stress, pair_touches, wall_compliance, wall_energy, wall_force,
                      wall_stiffness)
@@ -43,7 +46,8 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
-    "Params", "kernels_for", "jit", "symmetric_eigen", "symmetric_eigenvalues",
+    "Params", "kernels_for", "jit", "compiled_before", "cache_folder",
+    "symmetric_eigen", "symmetric_eigenvalues",
     "Boundary", "Walls", "BOUNDARIES", "register_boundary", "displacement",
     "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",
     "wall_energy", "wall_force", "wall_stiffness", "wall_compliance",

@@ -39,3 +39,17 @@ def jit_borrowing(function):
     never took): it returns numbers or nothing.
     """
     return numba.njit(cache=CACHE, _nrt=False)(function)
+
+
+def compiled_before() -> bool:
+    """Whether the on-disk cache holds a compiled deposition batch (:func:`._kernels.kernels`'s
+    ``deposit``) of some scene structure: False on a machine's first run, which then spends
+    about a minute compiling before its first trial."""
+    if not CACHE or not numba.config.CACHE_DIR:
+        return False
+    return any(Path(numba.config.CACHE_DIR).glob("*/_kernels.kernels.locals.deposit-*.nbi"))
+
+
+def cache_folder() -> str:
+    """Where compiled kernels are kept (``NUMBA_CACHE_DIR``, else the project's default)."""
+    return str(numba.config.CACHE_DIR) if CACHE else "nowhere (MSPACKINGS_NUMBA_CACHE=0)"

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import BLOWUP, CONVERGED, kernels_for
+from ._integrator import BLOWUP, CONVERGED
+from ._kernels import kernels_for
 from ._scene import Scene
 from ._start import acceptance_rate
 from ._stream import seed_words

@@ -11,6 +11,8 @@ from scipy.sparse.csgraph import connected_components
 from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, kernels_for,
                                   symmetric_eigen, zero_tolerance)
 
+from ._ms_kernel import ms_kernels_for
+
 __all__ = ["hessian", "dynamical_matrix", "contacts", "analyze", "Analysis", "analyze_batch",
            "Analyses", "zero_tolerance",
            "RATTLER_WEIGHT", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS", "FORCE_SLACK"]
@@ -24,7 +26,7 @@ NOT_BALANCED = "not force-balanced"
 NEGATIVE = "negative eigenvalue"
 ZERO_MODE = "non-rattler zero mode"
 NO_DISK = "no non-rattler left"
-#: The compiled MS test's outcome codes (``enumerate``'s kernels) as reasons.
+#: The compiled MS test's outcome codes (:mod:`._ms_kernel`) as reasons.
 _OUTCOMES = (None, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK)
 
 
@@ -259,10 +261,10 @@ def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
 
 
 def _compiled_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analysis:
-    """:func:`analyze` by the compiled MS test (``kernels_for(scene).stability``), for boundaries
+    """:func:`analyze` by the compiled MS test (:func:`._ms_kernel._stability`), for boundaries
     without trivial zero modes; :func:`_numpy_analysis` is its reference (tests)."""
     tol = _force_tolerance(scene, force_tolerance)
-    outcome, worst, pairs, walls, rattler, lam = kernels_for(scene).stability(
+    outcome, worst, pairs, walls, rattler, lam = ms_kernels_for(scene).stability(
         pos, scene.params, _root_masses(scene), float(scene.gamma),
         _contact_force(scene, contact_force), tol, RATTLER_WEIGHT)
     return Analysis(outcome == 0, rattler, lam, pairs, walls, _OUTCOMES[outcome], worst,
@@ -313,7 +315,7 @@ def analyze_batch(scene: Scene, positions, use=None, *, contact_force: float | N
         pairs = np.empty((b * (n * (n - 1) // 2), 2), dtype=np.int64)
         walls = np.empty((b * n * n_walls, 2), dtype=np.int64)
         tol = _force_tolerance(scene, force_tolerance)
-        used_pairs, used_walls = kernels_for(scene).stability_batch(
+        used_pairs, used_walls = ms_kernels_for(scene).stability_batch(
             pos, use, scene.params, _root_masses(scene), float(scene.gamma),
             _contact_force(scene, contact_force), tol, RATTLER_WEIGHT, outcome, max_force,
             rattlers, eigenvalues, pair_start, pairs, wall_start, walls)

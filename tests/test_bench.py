@@ -29,3 +29,12 @@ def test_stage_and_step_tables():
         assert stage in text
     for n, *_ in bench.STEP_SCENES:
         assert re.search(rf"^\s+{n}\s+\d+\s+\d+\s+[\d.]+x$", text, re.M), n
+
+
+def test_the_command_line_offers_every_benchmark_and_passes_every_option(monkeypatch):
+    from mspackings.workflows import cli
+    assert cli.BENCHMARKS == bench.BENCHMARKS
+    seen = []
+    monkeypatch.setattr(bench, "main", lambda argv: seen.append(argv) or 0)
+    assert cli.main(["bench", "change", "--before", "/x", "--scene", "n5", "--trials", "7"]) == 0
+    assert seen == [["change", "--scene", "n5", "--trials", "7", "--before", "/x"]]

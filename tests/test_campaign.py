@@ -326,6 +326,9 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(tmp_path, env, referen
         (["campaign", str(tmp_path / "a"), "--n", "three"], "expected an integer"),
         (["states", str(tmp_path / "missing")], "not an mspackings catalog"),
         (["info", str(other)], "has format"),
+        # nothing can be made under the kernel's process file system: refused before a cluster
+        (["campaign", "/proc/mspackings-none/store"], "cannot be created"),
+        (["explore", "/proc/mspackings-none/store", "--n", "3"], "cannot be created"),
     ]
     for args, word in cases:
         proc = cli(*args, env=env)
@@ -479,3 +482,29 @@ def test_no_mirror_counts_a_same_spectrum_stranger_as_a_spread_violation():
     for trial, p in enumerate((a, mirror, a, stranger)):
         on.merge_trial(trial, True, True, p, none, lam, "k")
     assert on.trial_state == [0, 0, 0, 0] and on.violations == [3]
+
+
+def test_the_progress_rate_forgets_the_start():
+    from mspackings.workflows._rate import RecentRate
+    rate = RecentRate(0, 0.0, window=30.0)
+    assert rate.update(100, 60.0) == pytest.approx(100 / 60.0)  # a slow first batch: compiling
+    for t in range(61, 200):
+        last = rate.update(100 + 1000 * (t - 60), float(t))
+    assert last == pytest.approx(1000.0)  # 1000 a second over the last 30 s, not the mean
+
+
+def test_a_first_run_says_it_compiles(tmp_path, monkeypatch, capsys):
+    import numba
+
+    from mspackings.enumerate import _jit, compiled_before
+    from mspackings.workflows import _cli_jobs
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    assert not compiled_before()
+    show = _cli_jobs._progress_printer(quiet=False, verbose=True)
+    show({"starting": True})
+    assert "compiling the engine, once per machine" in capsys.readouterr().err
+    (tmp_path / "enumerate_0").mkdir()
+    (tmp_path / "enumerate_0" / "_kernels.kernels.locals.deposit-1.py311.nbi").write_text("")
+    assert compiled_before() and _jit.cache_folder() == str(tmp_path)
+    show({"starting": True})
+    assert capsys.readouterr().err == ""

@@ -12,9 +12,10 @@ from scipy import stats
 from mspackings.enumerate import (Deposition, Scene, StartError, TimeStepError, acceptance_rate,
                                   fmax_floor, kernels_for, random_start, relax, run_trials,
                                   time_step, trial_rng)
-from mspackings.enumerate import _kernels
+from mspackings.enumerate import _finish, _forcefield, _integrator
 from mspackings.enumerate import Params, Walls
-from mspackings.enumerate._kernels import BUDGET, kernels
+from mspackings.enumerate._integrator import BUDGET
+from mspackings.enumerate._kernels import kernels
 
 N7 = dict(n=7, width=4.25314)
 
@@ -304,7 +305,8 @@ def test_a_gamma_sweep_compiles_nothing_new():
     scene = Scene(n=3, width=2.65)
     k = kernels(Walls.kernel_key, True, True, True)
     relax(scene, [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
-    impl = {name: getattr(_kernels, name) for name in ("_integrate", "_newton", "_forces")}
+    impl = {"_integrate": _integrator._integrate, "_newton": _finish._newton,
+            "_forces": _forcefield._forces}
     impl["integrate"] = k.integrate  # one signature per boundary (other tests add one)
     before = {name: len(f.signatures) for name, f in impl.items()}
     for gamma in (1e-6, 1e-4, 1e-2):
@@ -367,7 +369,7 @@ def test_settling_bound_is_the_analytic_one_for_a_disk_on_the_floor():
 
     @numba.njit
     def settles_at(pos, vel, target, p, time_left):
-        return _kernels._settles_at(pos, vel, target, p, time_left, key, True, True, True)
+        return _finish._settles_at(pos, vel, target, p, time_left, key, True, True, True)
 
     bounce = math.sqrt(8.0) * g / 16
     for vy, expected in ((0.95 * bounce, True), (1.05 * bounce, False)):
@@ -390,7 +392,7 @@ def test_a_free_slider_is_not_held_against_the_time_left():
 
     @numba.njit
     def settles_at(pos, vel, target, p, time_left):
-        return _kernels._settles_at(pos, vel, target, p, time_left, key, True, True, True)
+        return _finish._settles_at(pos, vel, target, p, time_left, key, True, True, True)
 
     floor_limit = math.sqrt(8.0) * g / 16  # 2 v / sqrt(8) < g / 8
     for v, expected in ((0.95 * floor_limit, True), (1.05 * floor_limit, False)):
@@ -448,8 +450,9 @@ def test_chunked_integrator_steps_as_one_plain_loop():
 
 
 @pytest.mark.parametrize("trial", [406, 1098, 2930])
-def test_trials_that_ended_on_a_saddle_now_end_as_plain_md_does(trial):
-    # seed 1, N = 7: these stopped on the saddle between a state and its mirror image
+def test_trials_near_a_saddle_end_as_plain_md_does(trial):
+    # seed 1, N = 7: a finish without the curvature check stops these on the saddle between a
+    # state and its mirror image
     from mspackings.stability import analyze, same_spectrum
     scene = Scene(**N7)
     fast = run_trials(scene, 1, [trial])

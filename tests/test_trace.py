@@ -176,7 +176,7 @@ def test_edges_into_the_ceiling_end_at_ceiling_vertices():
             assert b.vertex.positions[0, 1] == pytest.approx(walk_.ceiling - 0.5, abs=1e-12)
 
 
-def test_degenerate_ends_take_numpys_path_and_end_as_it_does():
+def test_degenerate_ends_end_as_the_numpy_tracer_does():
     # width 2: two equal disks side by side touch each other and both walls at once
     scene = Scene(n=2, width=2.0, ratio=1.0)
     stack = vertex_from_positions(scene, [[0.5, 0.5], [0.5, 1.5]], [0, 1, 2, 5])

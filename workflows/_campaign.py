@@ -22,7 +22,8 @@ from ._catalog import Catalog
 from ._cluster import LocalClient
 from ._protocols import protocol_spec
 from ._provenance import identity_settings, versions
-from ._store import CatalogStore, check_store_path, store_lock
+from ._rate import RecentRate
+from ._store import CatalogStore, check_new_store_path, store_lock
 from ._validate import check_int, check_number, prepare
 
 __all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "CampaignInterrupted",
@@ -30,7 +31,7 @@ __all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "C
            "DEFAULT_MAX_TRIALS", "DEFAULT_SATURATION_FACTOR", "DEFAULT_WORKERS"]
 
 #: Trials per Dask task: 128 N = 7 trials take about 70 ms, long against a task's overhead
-#: (32, the default before issue 13's faster engine, spent a sixth of a 2-worker run on it).
+#: (batches of 32 spent a sixth of a 2-worker run on that overhead).
 DEFAULT_BATCH = 512
 DEFAULT_COMMIT_INTERVAL = 5.0
 DEFAULT_MIN_TRIALS = 100
@@ -125,7 +126,9 @@ def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, 
     mirror : bool, optional
         Identify mirror images (default True); must match a resumed store's.
     progress : callable, optional
-        Called with a dict after each merged batch.
+        Called with a dict after each merged batch (trials done, states, the newest state's
+        trial, seconds, trials per second over the last 30 s, P(new)), and once before the
+        first batch with ``starting`` True.
     handle_signals : bool
         Commit and return on SIGINT/SIGTERM (main thread only).
 
@@ -141,7 +144,7 @@ def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, 
     check_number("commit_interval", commit_interval, 0.0)
     scene, seed, protocol, mirror, attrs = prepare(store, scene, seed, protocol, mirror)
     spec = protocol_spec(protocol)
-    path = check_store_path(store)
+    path = check_new_store_path(store)
     with ExitStack() as stack:
         if attrs is not None:
             stack.enter_context(store_lock(path))
@@ -200,6 +203,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
     catalog, writer = run.catalog, run.store
     start_time = time.perf_counter()
     first_trial = catalog.trials_done
+    rate = RecentRate(first_trial, start_time)
     merge_seconds = commit_seconds = 0.0
     interrupted = threading.Event()
     busy = threading.Event()  # merging or committing: a signal then only marks the run
@@ -235,6 +239,10 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, on_signal)
 
+    if progress is not None:  # before the first batch: a new machine compiles the engine now
+        progress({"trials_done": first_trial, "n_states": catalog.n_states, "starting": True,
+                  "last_new_trial": catalog.last_new_trial, "seconds": run.wall_before,
+                  "trials_per_second": math.nan, "p_new": math.nan})
     queue = as_completed()
     last_commit = time.perf_counter()
 
@@ -275,7 +283,7 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
                 if interrupted.is_set():
                     raise CampaignInterrupted
                 if progress is not None:
-                    progress(_snapshot(catalog, first_trial, start_time, run.wall_before))
+                    progress(_snapshot(catalog, rate, start_time, run.wall_before))
                 if done():
                     break
                 unsaved = unsaved or catalog.trials_done > merged_from
@@ -310,11 +318,11 @@ def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, ma
         tuple(catalog.sampled_only()) if any(catalog.explored) else ())
 
 
-def _snapshot(catalog, first_trial, start_time, wall_before) -> dict:
-    elapsed = time.perf_counter() - start_time
+def _snapshot(catalog, rate, start_time, wall_before) -> dict:
+    now = time.perf_counter()
     done = catalog.trials_done
     return {"trials_done": done, "n_states": catalog.n_states,
-            "last_new_trial": catalog.last_new_trial, "seconds": wall_before + elapsed,
-            "trials_per_second": (done - first_trial) / elapsed if elapsed > 0 else math.nan,
+            "last_new_trial": catalog.last_new_trial, "seconds": wall_before + now - start_time,
+            "trials_per_second": rate.update(done, now),
             "p_new": catalog.singletons() / done if done else math.nan}
 

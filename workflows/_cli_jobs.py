@@ -64,13 +64,21 @@ def _protocol_options(args):
 
 def _live_printer(quiet: bool, verbose: bool, line_of, urgent=lambda snap: False):
     """Progress to stderr: a live line on a terminal, else a line every 10 s (each with -v,
-    and whenever ``urgent(snap)``); None with -q."""
+    and whenever ``urgent(snap)``); None with -q. The snapshot a job sends before its first
+    work (``starting``) says, on a machine that has not compiled the engine yet, that it is
+    compiling now."""
     if quiet:
         return None
     tty = sys.stderr.isatty()
     state = {"last": 0.0}
 
     def show(snap):
+        if snap.get("starting"):
+            from mspackings.enumerate import cache_folder, compiled_before
+            if not compiled_before():
+                sys.stderr.write(f"{PROG}: compiling the engine, once per machine (about a "
+                                 f"minute; kept in {cache_folder()})\n")
+            return
         now = time.monotonic()
         line = line_of(snap)
         if tty:

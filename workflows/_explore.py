@@ -42,7 +42,7 @@ from ._campaign import (DEFAULT_COMMIT_INTERVAL, DEFAULT_SATURATION_FACTOR, DEFA
 from ._cluster import LocalClient
 from ._catalog import Catalog
 from ._store import (CARRIED_NOT_MS, DEAD_END_STATUS, EMPTY_EXPLORATION, FORMAT, NOT_CARRIED,
-                     VERTEX_KINDS, CatalogStore, StoreError, check_store_path, store_lock)
+                     VERTEX_KINDS, CatalogStore, StoreError, check_new_store_path, store_lock)
 from ._validate import check_int, check_number, prepare
 
 __all__ = ["ExploreResult", "run_exploration", "default_seeds", "DEFAULT_SEEDS", "TRACE_CHUNK"]
@@ -228,7 +228,7 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
         Seconds between commits during the walk, at least.
     progress : callable, optional
         Called with a dict after merges: stage, vertices done, frontier, MS vertices, states,
-        traces per second.
+        traces per second; once first with stage ``"start"`` and ``starting`` True.
     handle_signals : bool
         Commit and return on SIGINT/SIGTERM (main thread only).
 
@@ -243,7 +243,7 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
     check_number("commit_interval", commit_interval, 0.0)
     if ceiling is not None:
         check_number("ceiling", ceiling, 0.0, low_open=True)
-    path = check_store_path(store)
+    path = check_new_store_path(store)
     scene, seed, protocol, mirror, attrs = prepare(path, scene, seed, None, mirror,
                                                    command="exploration")
     exists = attrs is not None
@@ -386,7 +386,8 @@ class _Exploration:
         if self.progress is None:
             return
         w = self.walker
-        self.progress({"stage": stage, "vertices_done": w.next_vertex,
+        self.progress({"stage": stage, "starting": stage == "start",
+                       "vertices_done": w.next_vertex,
                        "n_vertices": len(w.vertices), "frontier": len(w.vertices) - w.next_vertex,
                        "ms_vertices": w.kind_counts["ms"],
                        "n_states": self.catalog.n_states, "traces": w.n_traces,
@@ -396,6 +397,7 @@ class _Exploration:
     # --- stages ---------------------------------------------------------------------------
     def run(self, n_seeds, max_vertices, escape, gamma_star) -> ExploreResult:
         stopped = "done"
+        self._report("start")  # before the seeds' trials: a new machine compiles the engine now
         self._seed(n_seeds)
         if not self._timed("walk", self._walk, max_vertices):
             stopped = "interrupted" if self.interrupt else "max-vertices"

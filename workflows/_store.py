@@ -16,7 +16,7 @@ import zarr
 from ._catalog import UNWRITTEN, counts_and_spreads
 
 __all__ = ["FORMAT", "RULES_REVISION", "StoreError", "StoredCatalog", "open_catalog", "store_lock", "CatalogStore",
-           "check_store_path", "read_attributes"]
+           "check_store_path", "check_new_store_path", "read_attributes"]
 
 FORMAT = "mspackings-catalog/3"
 #: Formats this version reads: /1 is /2 without the protocol-specific arrays, /2 is /3 without
@@ -56,6 +56,27 @@ def check_store_path(path) -> Path:
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise StoreError(f"store {str(p)!r} is a file, not a store directory")
+    return p
+
+
+def check_new_store_path(path) -> Path:
+    """:func:`check_store_path`, and for a store not made yet, that it can be made there.
+
+    Its parent is created if missing (creating the store would create it anyway) and a
+    directory is made and removed beside the store's place, so that a place where nothing can
+    be written (a read-only or special file system) is refused before any cluster starts, with a
+    StoreError naming the path.
+    """
+    p = check_store_path(path)
+    if p.exists():
+        return p
+    probe = p.parent / f".{p.name}.probe-{os.getpid()}"
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        probe.mkdir()
+        probe.rmdir()
+    except OSError as exc:
+        raise StoreError(f"store {str(p)!r} cannot be created: {exc.strerror or exc}") from None
     return p
 
 
@@ -447,8 +468,8 @@ class CatalogStore:
 
 
 # --- the stiffness/ group (report --stiffness) -----------------------------------------------
-# Appended for the report split: the gamma* sweeps the report follows, read and written here so
-# that this module owns every write to a store.
+# The gamma* sweeps the report follows, read and written here so that this module owns every
+# write to a store.
 __all__ += ["read_stiffness", "write_stiffness"]
 
 

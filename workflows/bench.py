@@ -273,8 +273,8 @@ def time_steps(trials: int = 100_000, seed: int = 77, out=sys.stdout):
 #: Force tolerance of :func:`change`'s classification, in fmax: another engine's force kernel
 #: rounds differently (each contact force is a difference of numbers near 1, good to about
 #: ulp(1) = 2.2e-16), so a packing it stopped just below fmax may lie a few 1e-17 above it by
-#: this engine's forces (measured: up to 1.008 fmax, 0.5 % of N = 7 trials of the engine before
-#: issue 13's force kernel); 1.1 fmax covers six contacts at 1.7e-16 each.
+#: this engine's forces (measured: up to 1.008 fmax, 0.5 % of N = 7 trials of an engine whose
+#: force kernel had another form); 1.1 fmax covers six contacts at 1.7e-16 each.
 CHANGE_FORCE_SLACK = 1.1
 
 
@@ -545,10 +545,13 @@ def scaling(trials: int = 20_000, repeats: int = 3, out=sys.stdout):
     return rate[2] / rate[1]
 
 
+#: The benchmarks, by name (``mspackings bench NAME`` offers the same).
+BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
-    parser.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution",
-                                         "timestep", "change"])
+    parser.add_argument("what", choices=BENCHMARKS)
     parser.add_argument("--trials", type=int, default=None)
     parser.add_argument("--scene", choices=sorted(DISTRIBUTION_SCENES), default="n7",
                         help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")

@@ -18,6 +18,9 @@ import sys  # noqa: E402
 
 
 PROG = "mspackings"
+#: ``mspackings bench`` choices: ``mspackings.workflows.bench.BENCHMARKS`` (a test keeps them
+#: equal; importing the benchmarks here would load the engine for every command).
+BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change")
 #: The Scene options of the commands that make a store (the defaults: ``_validate.DEFAULT_SCENE``).
 SCENE_OPTIONS = ("n", "width", "height", "ratio", "gamma", "fmax")
 
@@ -98,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=_int, help="campaign seed (default 0)")
     c.add_argument("--no-mirror", action="store_true", default=None,
                    help="keep a packing and its mirror image apart (identity option)")
-    c.add_argument("--batch-size", type=_int, help="trials per Dask task (default 32)")
+    c.add_argument("--batch-size", type=_int, help="trials per Dask task (default 512)")
     c.add_argument("--min-trials", type=_int, help="default 100")
     c.add_argument("--max-trials", type=_int, help="default 10,000,000")
     c.add_argument("--saturation-factor", type=_float, help="default 10")
@@ -169,10 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--seed", type=_int, default=0)
 
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
-    b.add_argument("what", choices=["deposit", "scaling", "vibrated", "distribution", "timestep"])
+    b.add_argument("what", choices=BENCHMARKS)
     b.add_argument("--trials", type=_int, default=None)
     b.add_argument("--scene", choices=["n5", "n7"], default="n7",
-                   help="distribution: the scene (n5: width 2.65, height 6; n7: the square cell)")
+                   help="distribution and change: the scene (n5: width 2.65, height 6; n7: the "
+                        "square cell)")
+    b.add_argument("--before", default=None,
+                   help="change: a folder holding an earlier commit's enumerate/")
     return parser
 
 

@@ -1,0 +1,165 @@
+"""The MS test of docs/model.md, compiled: one packing, or a batch in one call.
+
+The kernels are specialised on the scene's structure as :mod:`mspackings.enumerate`'s are
+(:func:`ms_kernels` freezes the boundary's key and the walls, gravity and damping flags into
+compile-time literals) and build on its compiled force field
+(:mod:`mspackings.enumerate.compiled`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from mspackings.enumerate import jit
+from mspackings.enumerate.compiled import (conservative_forces, contact_list, hessian,
+                                           symmetric_eigen, zero_tolerance)
+
+#: Outcomes of :func:`_stability`: MS, and why not (as reasons in :mod:`._analysis`).
+MS, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK = 0, 1, 2, 3, 4
+
+
+@jit
+def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
+               geometry, walls, gravity, damping):
+    """The MS test of docs/model.md for a boundary without trivial zero modes, compiled.
+
+    Returns (outcome, max |F|, pairs, wall contacts, rattlers (n,), eigenvalues of D over the
+    non-rattlers): the contacts are :func:`mspackings.enumerate.compiled.contact_list`'s at ``contact_force``; not
+    balanced when the largest net force is not below ``force_tolerance``; a negative eigenvalue
+    of D over all disks means not MS; rattlers (fewer than three contacts, walls included, and a
+    weight above ``rattler_weight`` in the zero modes, ``|lambda| < lambda_0``) are removed
+    round by round with D rebuilt over the rest; MS when the smallest eigenvalue left is above
+    lambda_0. ``root_mass`` is ``m_i^(-1/2)`` per coordinate, D = H * outer(root_mass, root_mass).
+    :func:`._analysis._numpy_analysis` does the same in NumPy for boundaries with trivial modes,
+    and is the reference the tests hold this kernel to.
+    """
+    n = pos.shape[0]
+    fc = np.empty((n, 2))
+    worst = math.sqrt(conservative_forces(pos, p, fc, geometry, walls, gravity, damping))
+    pairs, _, wall, _ = contact_list(pos, p, contact_force, geometry, walls, gravity, damping)
+    rattler = np.zeros(n, dtype=np.bool_)
+    if not worst < force_tolerance:
+        return NOT_BALANCED, worst, pairs, wall, rattler, np.zeros(0)
+    hess = np.empty((2 * n, 2 * n))
+    count = np.zeros(n, dtype=np.int64)
+    lam = np.zeros(0)
+    for _ in range(n + 1):
+        active = ~rattler
+        m = 0
+        for i in range(n):
+            m += active[i]
+        if m == 0:
+            return NO_DISK, worst, pairs, wall, rattler, np.zeros(0)
+        hessian(pos, p, contact_force, active, hess, geometry, walls, gravity, damping)
+        rows = np.empty(2 * m, dtype=np.int64)
+        k = 0
+        for i in range(n):
+            if active[i]:
+                rows[k] = 2 * i
+                rows[k + 1] = 2 * i + 1
+                k += 2
+        dmat = np.empty((2 * m, 2 * m))
+        for a in range(2 * m):
+            for c in range(2 * m):
+                dmat[a, c] = hess[rows[a], rows[c]] * (root_mass[rows[a]] * root_mass[rows[c]])
+        lam, vec = symmetric_eigen(dmat)
+        lam0 = zero_tolerance(gamma, max(abs(lam[0]), abs(lam[-1])))
+        if m == n and lam[0] < -lam0:
+            return NEGATIVE, worst, pairs, wall, rattler, np.zeros(0)
+        count[:] = 0
+        for q in range(pairs.shape[0]):
+            if active[pairs[q, 0]] and active[pairs[q, 1]]:
+                count[pairs[q, 0]] += 1
+                count[pairs[q, 1]] += 1
+        for q in range(wall.shape[0]):
+            count[wall[q, 0]] += 1
+        new = False
+        for k in range(m):
+            i = rows[2 * k] // 2
+            if count[i] >= 3:
+                continue
+            weight_x = 0.0
+            weight_y = 0.0
+            for z in range(2 * m):
+                if abs(lam[z]) < lam0:
+                    weight_x += vec[2 * k, z] ** 2
+                    weight_y += vec[2 * k + 1, z] ** 2
+            if weight_x + weight_y > rattler_weight:
+                rattler[i] = True
+                new = True
+        if not new:
+            break
+    lam0 = zero_tolerance(gamma, max(abs(lam[0]), abs(lam[-1])))
+    if lam[0] < -lam0:
+        return NEGATIVE, worst, pairs, wall, rattler, lam
+    if lam[0] <= lam0:
+        return ZERO_MODE, worst, pairs, wall, rattler, lam
+    return MS, worst, pairs, wall, rattler, lam
+
+
+@jit
+def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
+                     rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start, pairs,
+                     wall_start, wall, geometry, walls, gravity, damping):
+    """:func:`_stability` of every row ``b`` of ``positions`` (B, n, 2) with ``use[b]``, into
+    the row's ``outcome``, ``max_force``, ``rattlers`` and ``eigenvalues`` (left as they are
+    beyond the spectrum's length, and in unused rows). The contacts of row b are
+    ``pairs[pair_start[b]:pair_start[b + 1]]`` and ``wall[wall_start[b]:wall_start[b + 1]]``
+    (``pairs`` and ``wall`` hold room for every pair and wall of every row); returns the
+    number of pair and of wall contacts written."""
+    n_pairs = 0
+    n_wall = 0
+    for b in range(positions.shape[0]):
+        pair_start[b] = n_pairs
+        wall_start[b] = n_wall
+        if not use[b]:
+            continue
+        code, worst, pp, ww, rattler, lam = _stability(
+            positions[b], p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
+            geometry, walls, gravity, damping)
+        outcome[b] = code
+        max_force[b] = worst
+        rattlers[b] = rattler
+        eigenvalues[b, :lam.shape[0]] = lam
+        pairs[n_pairs:n_pairs + pp.shape[0]] = pp
+        n_pairs += pp.shape[0]
+        wall[n_wall:n_wall + ww.shape[0]] = ww
+        n_wall += ww.shape[0]
+    pair_start[positions.shape[0]] = n_pairs
+    wall_start[positions.shape[0]] = n_wall
+    return n_pairs, n_wall
+
+
+@functools.cache
+def ms_kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
+    """The compiled MS test of one scene structure: ``stability(pos, p, root_mass, gamma,
+    contact_force, force_tolerance, rattler_weight)`` (:func:`_stability`) and
+    ``stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
+    rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start, pairs, wall_start,
+    wall)`` (:func:`_stability_batch`), the structure frozen in as compile-time literals."""
+    K, W, G, D = int(geometry), bool(walls), bool(gravity), bool(damping)
+
+    @jit
+    def stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight):
+        return _stability(pos, p, root_mass, gamma, contact_force, force_tolerance,
+                          rattler_weight, K, W, G, D)
+
+    @jit
+    def stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
+                        rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start,
+                        pairs, wall_start, wall):
+        return _stability_batch(positions, use, p, root_mass, gamma, contact_force,
+                                force_tolerance, rattler_weight, outcome, max_force, rattlers,
+                                eigenvalues, pair_start, pairs, wall_start, wall, K, W, G, D)
+
+    return SimpleNamespace(stability=stability, stability_batch=stability_batch)
+
+
+def ms_kernels_for(scene) -> SimpleNamespace:
+    """:func:`ms_kernels` of a scene's structure."""
+    return ms_kernels(scene.cell.kernel_key, scene.has_walls, scene.has_gravity,
+                      scene.damping > 0.0)
