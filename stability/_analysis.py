@@ -272,7 +272,9 @@ def _compiled_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Ana
 
 
 def _root_masses(scene: Scene) -> np.ndarray:
-    return np.repeat(scene.masses ** -0.5, 2)
+    # 1 / sqrt, never ** -0.5: numpy's pow is SVML's on an AVX-512 host and the C library's
+    # elsewhere, which differ in the last bit (m = 1.252^2); sqrt and division are exact
+    return np.repeat(1.0 / np.sqrt(scene.masses), 2)
 
 
 def analyze_batch(scene: Scene, positions, use=None, *, contact_force: float | None = None,
