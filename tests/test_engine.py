@@ -451,8 +451,8 @@ def test_chunked_integrator_steps_as_one_plain_loop():
 
 @pytest.mark.parametrize("trial", [406, 1098, 2930])
 def test_trials_near_a_saddle_end_as_plain_md_does(trial):
-    # seed 1, N = 7: a finish without the curvature check stops these on the saddle between a
-    # state and its mirror image
+    # seed 1, N = 7: trials whose trajectories pass the saddle between a state and its mirror
+    # image, a balanced point Newton converges to as readily as to a minimum
     from mspackings.stability import analyze, same_spectrum
     scene = Scene(**N7)
     fast = run_trials(scene, 1, [trial])

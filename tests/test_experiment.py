@@ -88,7 +88,8 @@ def test_vibrated_floor_is_the_only_energy_source():
     # test does not claim it: one trajectory's error scatters by a factor of ten either way
     # between time steps, and the sum over 60 starts fell 4.4, 1.4 and 4.0 times per halving
     # from dt = 0.04 to 0.005 (60 time units), while over 5 time units it grew from 0.02 to
-    # 0.01 (an open question about the floor's work accounting, not about deposition). The line, 2 over two halvings, only asks that the error falls.
+    # 0.01 (an open question about the floor's work accounting, not about deposition). The
+    # line, 2 over two halvings, only asks that the error falls.
     scene = Scene(n=4, width=2.65, damping=0.0)
     rng = np.random.default_rng(12)
     errors = {0.04: 0.0, 0.01: 0.0}

@@ -46,6 +46,7 @@ from mspackings.enumerate import (VIBRATED_TIME_STEP_FRACTION, Deposition, Scene
                                   trial_rng)
 from mspackings.stability import SpectrumIndex, analyze
 
+from .cli import BENCHMARKS
 from ._baseline import BASELINE_DT, plain_relax
 
 SCENE = Scene(n=7, width=4.25314, gamma=1.85e-3, fmax=1e-14)
@@ -543,10 +544,6 @@ def scaling(trials: int = 20_000, repeats: int = 3, out=sys.stdout):
     say(f"  client merge + commits: median {share[1]:.2%} of the wall time with 1 worker, "
         f"{share[2]:.2%} with 2")
     return rate[2] / rate[1]
-
-
-#: The benchmarks, by name (``mspackings bench NAME`` offers the same).
-BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change")
 
 
 def main(argv=None) -> int:

@@ -18,8 +18,8 @@ import sys  # noqa: E402
 
 
 PROG = "mspackings"
-#: ``mspackings bench`` choices: ``mspackings.workflows.bench.BENCHMARKS`` (a test keeps them
-#: equal; importing the benchmarks here would load the engine for every command).
+#: The benchmarks of ``mspackings.workflows.bench``, by name, stated here so that building the
+#: parser does not load the engine; the benchmark module takes its choices from this.
 BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change")
 #: The Scene options of the commands that make a store (the defaults: ``_validate.DEFAULT_SCENE``).
 SCENE_OPTIONS = ("n", "width", "height", "ratio", "gamma", "fmax")
