@@ -3,8 +3,8 @@
 The engine turns a :class:`Scene` and a seed into relaxed packings (docs/model.md): uniform random
 starts (:func:`random_start`), damped dynamics to the force threshold (:func:`relax`), and
 reproducible batches of trials (:func:`run_trials`); the vibrated-bed protocol
-(:class:`Vibrated`, :func:`run_chain`); the hard-disk limit's vertices and the walk over them
-(:func:`seed_vertex`, :func:`trace_edge`, :class:`Walker`, :func:`walk`).
+(:class:`Vibrated`, :func:`run_chain`). The hard-disk limit, its vertices and the walk over
+them, is the subpackage :mod:`mspackings.enumerate.hard`.
 
 The model itself is public too, for the stability and graph layers (docs/model.md,
 *Interactions* and *Scene*): the pair and wall laws (:func:`pair_force`, :func:`wall_force`, ...),
@@ -32,11 +32,6 @@ from ._relax import (TIME_STEP_FRACTION, Deposition, Relaxed, TimeStepError, Tri
                      relax, run_trials, time_step)
 from ._scene import START_COVERAGE, Scene, fmax_floor
 from ._start import StartError, acceptance_rate, random_start, trial_rng
-from ._trace import trace_edge_compiled
-from ._vertices import (FORCE_TOL, GAP_TOL, MATCH_TOL, DeadEnd, Edge, Trace, Vertex, Walk, Walker,
-                        classify_vertex, constraint_labels, constraints, default_ceiling,
-                        deposit_hard, seed_from_packing, seed_vertex, trace_edge, vertex_forces,
-                        vertex_from_positions, walk)
 from ._vibrate import (STANDARD_GRAVITY, VIBRATED_TIME_STEP_FRACTION, Vibrated, run_chain,
                        run_vibrated, vibrate_cycle)
 
@@ -51,10 +46,6 @@ __all__ = [
     "Boundary", "Walls", "BOUNDARIES", "register_boundary", "displacement",
     "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",
     "wall_energy", "wall_force", "wall_stiffness", "wall_compliance",
-    "Vertex", "Edge", "Trace", "DeadEnd", "Walk", "Walker", "walk", "trace_edge",
-    "trace_edge_compiled", "seed_vertex", "deposit_hard", "seed_from_packing", "vertex_from_positions",
-    "vertex_forces", "classify_vertex", "constraints", "constraint_labels", "default_ceiling",
-    "GAP_TOL", "FORCE_TOL", "MATCH_TOL",
     "Vibrated", "vibrate_cycle", "run_chain", "run_vibrated", "STANDARD_GRAVITY",
     "VIBRATED_TIME_STEP_FRACTION",
 ]

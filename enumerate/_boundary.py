@@ -61,7 +61,8 @@ class Boundary:
     ``"bottom"``, which the network key colours), ``mirror_walls`` (where each wall goes under
     the mirror image), ``zero_modes`` (trivial zero modes of the dynamical matrix, docs/model.md
     *MS rule*), ``has_walls``, ``has_gravity`` and ``explorable`` (whether the hard-disk vertex
-    walk of ``_vertices.py`` handles it: it needs plane walls and plain pair differences).
+    walk of :mod:`mspackings.enumerate.hard` handles it: it needs plane walls
+    (:meth:`wall_planes`, :meth:`centre_range`) and plain pair differences).
     """
 
     width: float
@@ -104,6 +105,16 @@ class Boundary:
 
     def mirror(self, positions) -> np.ndarray:
         """The mirror image of a configuration (a new array, any shape (..., 2))."""
+        raise NotImplementedError
+
+    def wall_planes(self) -> tuple:
+        """``(axis, sign, origin)`` of each wall, in the order of ``walls``: a centre's gap to it
+        is ``sign x[axis] + origin`` (an explorable boundary's walls are planes)."""
+        raise NotImplementedError
+
+    def centre_range(self, radius: float) -> tuple:
+        """``(x_low, x_high, y_low)``: where the centre of a disk of this radius may be, between
+        the side walls and on or above the floor (asked by the hard-disk deposition)."""
         raise NotImplementedError
 
     def images(self, positions, mirror: bool, reference=None) -> tuple:

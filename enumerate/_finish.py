@@ -278,7 +278,7 @@ def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, dampin
     the way and the dynamics can only settle at ``target``. A safety factor of 2 on the bound
     covers what the harmonic picture leaves out (anharmonic terms of order |u| / r, Verlet's
     shadow energy). For one disk on the floor the bound is the exact amplitude of its bounce
-    (``tests/test_engine.py``).
+    (``tests/test_finish.py``).
 
     Built from :func:`_basin` (once per point) and :func:`_settles` (cheap, at every check
     of the integrator).

@@ -24,7 +24,7 @@ __all__ = ["Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials",
 #: time step only through which basin the damped fall finds (the end point is a balanced
 #: packing whatever dt), and the state distribution at 1/10 is that at 1/20 and at dt = 0.05
 #: within sampling error: the benchmark's time-step table (N = 5, 100,000 trials per dt) and
-#: its ``change`` runs (N = 5 and N = 7 against the engine at 1/20), README *Throughput*.
+#: its ``change`` runs (N = 5 and N = 7 against the engine at 1/20), docs/benchmarks.md.
 TIME_STEP_FRACTION = 1.0 / 10.0
 #: Newton finish: once the largest force is below NEWTON_FORCE m_s g the contact network is
 #: looked at every NETWORK_CHECK_EVERY steps; Newton (NEWTON_ITER iterations) solves a network

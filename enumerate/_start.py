@@ -96,7 +96,7 @@ def _sample(rng, diam, geometry, cell, height, max_attempts, out):
     A overlaps one of B, and otherwise both halves are drawn anew. The pair's density is
     constant wherever all N disks are apart, so the kept pair is uniform over non-overlapping
     configurations of all N: exactly the distribution of whole-configuration rejection
-    (which ``tests/test_engine.py`` compares it with). It places about 2.4 times
+    (which ``tests/test_starts.py`` compares it with). It places about 2.4 times
     fewer disks at N = 7, since a failure between the halves no longer throws away the work of
     rejecting within them over and over. The cap is ``n * max_attempts`` disks placed, the most
     whole-configuration rejection could place in ``max_attempts`` attempts. ``geometry`` must

@@ -35,7 +35,7 @@ VIBRATED_STREAM = 0x76696272
 MAX_CYCLE_STEPS = 200_000_000
 #: The vibrated bed's default time step, as a fraction of the shortest contact period: 1/20
 #: (dt = 0.111 in the walled cell), where its cycle statistics and energy balance were measured
-#: (README, *The vibrated bed*); deposition's 1/10 was tested on the deposition protocol only.
+#: (docs/benchmarks.md, *Experiments*); deposition's 1/10 was tested on the deposition protocol only.
 VIBRATED_TIME_STEP_FRACTION = 1.0 / 20.0
 
 

@@ -43,6 +43,10 @@ class Walls(Boundary):
         """``(axis, sign, origin)`` of each wall: a centre's gap to it is ``sign x[axis] + origin``."""
         return ((0, 1.0, 0.0), (0, -1.0, self.width), (1, 1.0, 0.0))
 
+    def centre_range(self, radius: float) -> tuple:
+        """``(radius, width - radius, radius)``: a centre between the walls, above the floor."""
+        return radius, self.width - radius, radius
+
     def displacement(self, a, b) -> np.ndarray:
         """Vector from disk centre(s) ``b`` to ``a`` (..., 2): the plain difference."""
         return np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)

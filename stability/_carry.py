@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mspackings.enumerate import (Relaxed, Scene, constraint_labels, constraints, minimize,
-                                  pair_compliance, relax, symmetric_eigen, wall_compliance)
+from mspackings.enumerate import (Relaxed, Scene, minimize, pair_compliance, relax,
+                                  symmetric_eigen, wall_compliance)
+from mspackings.enumerate.hard import constraint_labels, constraints
 
 from ._analysis import _sub, analyze, dynamical_matrix
 
@@ -52,9 +53,9 @@ def soften(scene: Scene, positions, active=None, forces=None) -> Relaxed:
     positions : array_like
         (n, 2) the hard-disk packing: no overlap, contacts at zero gap.
     active : sequence of int, optional
-        The ``2n`` active constraints (numbered as :func:`mspackings.enumerate.constraint_labels`).
+        The ``2n`` active constraints (numbered as :func:`mspackings.enumerate.hard.constraint_labels`).
     forces : array_like, optional
-        Their hard-limit forces (:func:`mspackings.enumerate.vertex_forces`).
+        Their hard-limit forces (:func:`mspackings.enumerate.hard.vertex_forces`).
 
     Returns
     -------

@@ -6,10 +6,11 @@ import sys
 COMMAND = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())"]
 
 
-def cli(*args, env, check=None, timeout=600, **kw):
-    """Run ``mspackings ARGS`` with ``env``; assert the exit code when ``check`` is given."""
-    proc = subprocess.run(COMMAND + list(args), env=env, capture_output=True, text=True,
-                          timeout=timeout, **kw)
+def cli(*args, env=None, check=None, timeout=600, **kw):
+    """Run ``mspackings ARGS`` (each made a string) with ``env`` (default: this process's
+    environment); assert the exit code when ``check`` is given."""
+    proc = subprocess.run(COMMAND + [str(a) for a in args], env=env, capture_output=True,
+                          text=True, timeout=timeout, **kw)
     if check is not None:
         assert proc.returncode == check, proc.stderr
     return proc

@@ -1,6 +1,11 @@
-"""The deposition benchmark's tables run and say what they measure (tiny sizes: not timings)."""
+"""The benchmarks' tables run and say what they measure, at tiny sizes: these are not timings,
+and nothing here depends on how fast the machine is."""
 
+import io
 import re
+
+import numpy as np
+import pytest
 
 from mspackings.workflows import bench
 
@@ -10,14 +15,13 @@ def collect():
     return lines, lambda *a: lines.append(" ".join(str(x) for x in a))
 
 
-def test_speed_table_has_every_scene_and_the_engine_beats_the_plain_baseline():
+def test_speed_table_has_every_scene():
     lines, say = collect()
     ratios = bench.speed(trials=20, repeats=1, say=say)
     assert sorted(ratios) == [n for n, *_ in bench.SPEED_SCENES]
-    # the engine (Newton finish, twice the baseline's time step) is several times faster; a
-    # ratio below 1 would mean the comparison is broken, whatever the machine's load
-    assert all(r > 1.0 for r in ratios.values()), ratios
-    assert any(re.match(r"\s+7\s+\d", line) for line in lines)
+    assert all(np.isfinite(r) and r > 0 for r in ratios.values()), ratios
+    for n, *_ in bench.SPEED_SCENES:
+        assert any(re.match(rf"\s+{n}\s+[\d.]+\s+[\d.]+\s+[\d.]+x", line) for line in lines), n
 
 
 def test_stage_and_step_tables():
@@ -31,11 +35,66 @@ def test_stage_and_step_tables():
         assert re.search(rf"^\s+{n}\s+\d+\s+\d+\s+[\d.]+x$", text, re.M), n
 
 
+def test_distribution_tables_compare_outcomes():
+    out = io.StringIO()
+    p = bench.distribution("n5", trials=30, out=out)
+    text = out.getvalue()
+    assert p == 1.0  # the same trials: the finish changes no outcome
+    assert "trials in another outcome than plain MD's: 0" in text and "chi-square" in text
+    out = io.StringIO()
+    bench.time_steps(trials=30, out=out)
+    rows = [line for line in out.getvalue().splitlines() if re.match(r"\s+0\.\d{3}\s", line)]
+    assert [float(r.split()[0]) for r in rows] == list(bench.TIME_STEPS)
+
+
+def test_vibrated_benchmark_runs_and_reports_each_table():
+    out = io.StringIO()
+    bench.vibrated(cycles=11, out=out)
+    text = out.getvalue()
+    for needle in ("[cost]", "N=4: vibrated", "N=7: vibrated", "TV between the two time steps",
+                   "lag  10:", "independent:"):
+        assert needle in text, text
+
+
+def test_change_refuses_a_folder_without_an_engine(tmp_path):
+    with pytest.raises(SystemExit, match="--before: .* holds no enumerate/__init__.py"):
+        bench.change(str(tmp_path), trials=1)
+
+
 def test_the_command_line_offers_every_benchmark_and_passes_every_option(monkeypatch):
     from mspackings.workflows import cli
-    for name in cli.BENCHMARKS:  # each choice is a function of the benchmark module's
-        assert callable(getattr(bench, {"timestep": "time_steps"}.get(name, name)))
+    assert set(bench.RUNNERS) == set(cli.BENCHMARKS)
     seen = []
     monkeypatch.setattr(bench, "main", lambda argv: seen.append(argv) or 0)
     assert cli.main(["bench", "change", "--before", "/x", "--scene", "n5", "--trials", "7"]) == 0
     assert seen == [["change", "--scene", "n5", "--trials", "7", "--before", "/x"]]
+
+
+@pytest.mark.parametrize("argv, called", [
+    (["deposit", "--trials", "7"], ("deposit", {"trials": 7})),
+    (["deposit"], ("deposit", {})),
+    (["timestep", "--trials", "7", "--scene", "n5"], ("time_steps", {"trials": 7})),
+    (["vibrated", "--trials", "7"], ("vibrated", {"cycles": 7})),
+    (["scaling", "--trials", "7"], ("scaling", {"trials": 7})),
+    (["distribution", "--scene", "n5", "--trials", "7"],
+     ("distribution", {"which": "n5", "trials": 7})),
+    (["change", "--before", "/x", "--scene", "n5"], ("change", ("/x",), {"which": "n5"})),
+])
+def test_each_benchmark_gets_the_options_it_takes(monkeypatch, argv, called):
+    seen = []
+    for name in ("deposit", "time_steps", "vibrated", "scaling", "distribution", "change"):
+        monkeypatch.setattr(bench, name, lambda *a, _name=name, **k: seen.append(
+            (_name, a, k) if a else (_name, k)))
+    assert bench.main(argv) == 0
+    assert seen == [called]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["change"], "change needs --before FOLDER"),
+    (["deposit", "--before", "/x"], "--before: only change takes it"),
+    (["deposit", "--trials", "0"], "--trials must be an integer >= 1"),
+])
+def test_bad_benchmark_options_are_refused(capsys, argv, message):
+    with pytest.raises(SystemExit) as err:
+        bench.main(argv)
+    assert err.value.code == 2 and message in capsys.readouterr().err

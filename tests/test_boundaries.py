@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 import periodic_x  # noqa: F401  (registers "periodic-x")
-from mspackings.enumerate import BOUNDARIES, Scene, kernels_for, relax, run_trials, seed_vertex
+from mspackings.enumerate import BOUNDARIES, Scene, kernels_for, relax, run_trials
+from mspackings.enumerate.hard import seed_vertex
 from mspackings.graphs import canonical_key, contact_network, contacts_key
 from mspackings.stability import analyze
 

@@ -20,31 +20,14 @@ import pytest
 from mspackings.enumerate import Scene
 from mspackings.stability import same_spectrum
 from mspackings.workflows import FORMAT, StoreError, open_catalog, run_campaign
-from mspackings.workflows._store import store_lock
+from mspackings.workflows._reader import store_lock
 
 from clitools import cli
+from stores import assert_same_catalog
 
 SCENE = Scene(n=3, width=2.65)
 CLI_SCENE = ["--n", "3", "--width", "2.65"]
 SEED = 5
-
-
-def catalog_arrays(path):
-    cat = open_catalog(path)
-    keep = {k: cat.attrs[k] for k in ("trials_done", "n_states", "last_new_trial", "saturated",
-                                       "identity_disagreements", "spread_violations", "scene",
-                                       "protocol", "seed", "format")}
-    return keep, {**{f"states/{k}": v for k, v in cat.states.items()},
-                  **{f"trials/{k}": v for k, v in cat.trials.items()}}
-
-
-def assert_same_catalog(a, b):
-    attrs_a, arrays_a = catalog_arrays(a)
-    attrs_b, arrays_b = catalog_arrays(b)
-    assert attrs_a == attrs_b
-    assert arrays_a.keys() == arrays_b.keys()
-    for k in arrays_a:
-        assert np.array_equal(arrays_a[k], arrays_b[k], equal_nan=arrays_a[k].dtype.kind == "f"), k
 
 
 def tree_digest(path):
@@ -360,35 +343,6 @@ def test_states_and_info_commands(reference, env):
     assert len(text.strip().splitlines()) == result.n_states + 1
     info = json.loads(cli("info", str(path), "--json", env=env, check=0).stdout)
     assert info["trials_done"] == result.trials_done and info["format"] == FORMAT
-
-
-def test_a_commit_writes_the_root_attributes_once_and_last(tmp_path, monkeypatch):
-    """The attribute write is the commit point: one write of the root zarr.json, after the arrays."""
-    import zarr.storage._local as local
-    from mspackings.workflows._batch import run_batch
-    from mspackings.workflows._campaign import identity_settings, versions
-    from mspackings.workflows._catalog import Catalog
-    from mspackings.workflows._store import CatalogStore
-
-    store = CatalogStore.create(tmp_path / "s", SCENE.n, {
-        "scene": SCENE.to_dict(), "protocol": {"name": "deposition"}, "seed": 0,
-        "identity": identity_settings(True), "versions": versions(), "saturation_factor": 10.0,
-        "identity_disagreements": {"count": 0, "trials": []},
-        "spread_violations": {"count": 0, "trials": []}})
-    cat = Catalog(SCENE)
-    cat.merge_batch(run_batch(SCENE.to_dict(), {"name": "deposition"}, 0, 0, 20))
-    written = []
-    original = local._put
-
-    def spy(path, value, *a, **k):
-        written.append(Path(path).relative_to(tmp_path / "s").as_posix())
-        return original(path, value, *a, **k)
-
-    monkeypatch.setattr(local, "_put", spy)
-    store.commit(cat, {"last_new_trial": cat.last_new_trial}, 1.0)
-    assert written.count("zarr.json") == 1 and written[-1] == "zarr.json"
-    assert any(w.startswith("trials/state/") for w in written)
-    assert open_catalog(tmp_path / "s").attrs["trials_done"] == 20
 
 
 def _naive_spectral_states(scene, seed, trials):

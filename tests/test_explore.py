@@ -22,9 +22,10 @@ from mspackings.enumerate import Scene
 from mspackings.graphs import SAME_MICROSTATE, distance, transition_graph
 from mspackings.stability import analyze, same_spectrum
 from mspackings.workflows import open_catalog, run_campaign, run_exploration
-from mspackings.workflows._store import CARRIED_NOT_MS, NOT_CARRIED, VERTEX_KINDS
+from mspackings.workflows._schema import CARRIED_NOT_MS, NOT_CARRIED, VERTEX_KINDS
 
 from clitools import COMMAND, cli
+from stores import assert_same_snapshot, snapshot
 
 DATA = Path(__file__).parent / "data"
 N3 = Scene(n=3, width=2.65)
@@ -75,20 +76,12 @@ def assert_holds_reference(scene, store, name):
 
 
 def store_arrays(path):
-    cat = open_catalog(path)
-    out = {f"states/{k}": v for k, v in cat.states.items()}
-    out.update({f"explore/{k}": v for k, v in cat.explore.items()})
-    e = {k: v for k, v in cat.attrs["explore"].items() if k not in ("wall_seconds", "stage_seconds")}
-    return e, out
+    """An exploration store: its walk's attributes and its states' and walk's arrays."""
+    return snapshot(path, groups=("states", "explore"), attrs=("explore",))
 
 
 def assert_same_store(a, b):
-    attrs_a, arrays_a = store_arrays(a)
-    attrs_b, arrays_b = store_arrays(b)
-    assert attrs_a == attrs_b
-    assert arrays_a.keys() == arrays_b.keys()
-    for k in arrays_a:
-        assert np.array_equal(arrays_a[k], arrays_b[k], equal_nan=arrays_a[k].dtype.kind == "f"), k
+    assert_same_snapshot(store_arrays(a), store_arrays(b))
 
 
 # --- the catalog against sampling -------------------------------------------------------------
@@ -345,10 +338,7 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(explored_n3, tmp_path,
     assert proc.returncode == 2 and "width" in proc.stderr
     (tmp_path / "file").write_text("x")
     assert cli("explore", str(tmp_path / "file"), env=env).returncode == 2
-    after = store_arrays(path)
-    assert before[0] == after[0]
-    for k in before[1]:
-        assert np.array_equal(before[1][k], after[1][k], equal_nan=before[1][k].dtype.kind == "f")
+    assert_same_snapshot(before, store_arrays(path))
 
 
 @pytest.mark.slow

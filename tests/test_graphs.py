@@ -15,6 +15,8 @@ from mspackings.graphs import (canonical_key, contact_network, distance, distanc
                                paired_distances, parse_motif, statistics_table)
 from mspackings.stability import analyze
 
+from tolerances import ROUNDING, ROUNDING_FLOOR, STATE_SPREAD
+
 
 def _coloured(rng, n_disks):
     """A random coloured network: disks of two species, some walls, random edges."""
@@ -52,17 +54,6 @@ def _relabel_within_species(rng, g):
     return h
 
 
-def _iso(a, b, mirror=True):
-    def colour(d, v):
-        if d["kind"] == "disk":
-            return ("disk", d["species"])
-        return ("wall", "side" if mirror and v in ("left", "right") else v)
-    for g in (a, b):
-        for v, d in g.nodes(data=True):
-            d["_c"] = colour(d, v)
-    return nx.is_isomorphic(a, b, node_match=lambda x, y: x["_c"] == y["_c"])
-
-
 def test_keys_are_exact_against_brute_force_isomorphism(rng):
     graphs = []
     for trial in range(2000):
@@ -82,7 +73,7 @@ def test_keys_are_exact_against_brute_force_isomorphism(rng):
     # equal keys exactly when isomorphic, over many pairs of small graphs
     small = [(g, k) for g, k in graphs if g.number_of_nodes() <= 7]
     for (a, ka), (b, kb) in itertools.combinations(small[:120], 2):
-        assert (ka == kb) == _iso(a, b)
+        assert (ka == kb) == naive.isomorphic(a, b)
 
 
 def test_unchecked_graph_gives_pynautys_certificates(rng):
@@ -155,7 +146,7 @@ def test_relabelling_equal_disks_and_the_mirror_image(ms_packing_n7):
     g, gm = contact_network(scene, pos), contact_network(scene, mirrored)
     assert canonical_key(gm) == key
     asymmetric = canonical_key(g, mirror=False) != canonical_key(gm, mirror=False)
-    assert asymmetric == (not _iso(g, gm, mirror=False))
+    assert asymmetric == (not naive.isomorphic(g, gm, mirror=False))
 
 
 def test_an_asymmetric_packing_differs_from_its_mirror_without_the_convention():
@@ -204,8 +195,8 @@ def test_rattlers_do_not_change_the_key():
     b = analyze(scene, moved)
     assert b.rattlers.tolist() == a.rattlers.tolist() and b.stable
     assert canonical_key(contact_network(scene, moved)) == canonical_key(contact_network(scene, base))
-    assert distance(scene, base, moved) == pytest.approx(0.0, abs=1e-12)
-    np.testing.assert_allclose(b.eigenvalues, a.eigenvalues, atol=1e-12)
+    assert distance(scene, base, moved) == pytest.approx(0.0, abs=ROUNDING)
+    np.testing.assert_allclose(b.eigenvalues, a.eigenvalues, atol=ROUNDING)
 
 
 def test_distance_against_brute_force_permutations(rng):
@@ -218,7 +209,7 @@ def test_distance_against_brute_force_permutations(rng):
             for mirror in (True, False):
                 got = distance(scene, a, b, rattlers_a=none, rattlers_b=none, mirror=mirror)
                 ref = naive.brute_distance(a, b, scene.species, scene.width, mirror=mirror)
-                assert got == pytest.approx(ref, rel=1e-12, abs=1e-14)
+                assert got == pytest.approx(ref, rel=ROUNDING, abs=ROUNDING_FLOOR)
                 assert distance_from(scene, a, rattlers_a=none, mirror=mirror)(b, none) == got
     # many pairs at once: the same numbers, rattlers that differ included
     scene = Scene(n=7, width=4.25314)
@@ -278,12 +269,9 @@ def test_queries_group_motif_and_statistics():
     assert any(len(g.states) > 1 for g in groups)
     for g in groups:  # packings sharing a network from this protocol: the same microstate
         if len(g.states) > 1:
-            assert g.max_distance < 1e-6
+            assert g.max_distance < STATE_SPREAD
     hits = find_motif(graphs, "S1-left, S1-right")
-    brute = [k for k, g in enumerate(graphs)
-             if any(g.nodes[v]["kind"] == "disk" and g.nodes[v]["species"] == 0
-                    and {"left", "right"} <= set(g.adj[v]) for v in g.nodes)]
-    assert hits == brute
+    assert hits == [k for k, g in enumerate(graphs) if naive.small_disk_between_walls(g)]
     assert find_motif(graphs, "D1-bottom") == list(range(len(graphs)))
     table = statistics_table(graphs)
     assert (table["isostatic"] == 2 * table["disks"]).all()

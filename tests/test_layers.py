@@ -1,6 +1,8 @@
 """The import architecture: the import-linter contracts in pyproject.toml hold for the installed
-package, and they do catch violations (shown on a throwaway package that breaks each of them)."""
+package, and they do catch violations (shown on a throwaway package that breaks each of them);
+the workflows modules import each other without a cycle, function-level imports included."""
 
+import ast
 import importlib.util
 import pathlib
 import subprocess
@@ -68,3 +70,62 @@ def test_no_lower_layer_imports_a_higher_one():
             for higher in order[rank + 1:]:
                 assert f"mspackings.{higher}" not in text, (path, higher)
             assert "import zarr" not in text or layer == "workflows", path
+
+
+def _workflows_imports():
+    """Each module of mspackings.workflows -> the modules of it that it imports, anywhere in its
+    body (function-level imports too), found with ast; an import of the package itself is an
+    edge to its ``__init__``."""
+    package = "mspackings.workflows"
+    folder = pathlib.Path(importlib.util.find_spec(package).origin).parent
+    names = {p.stem: package if p.stem == "__init__" else f"{package}.{p.stem}"
+             for p in folder.glob("*.py")}
+    known = set(names.values())
+    graph = {}
+    for stem, module in names.items():
+        edges = set()
+        for node in ast.walk(ast.parse((folder / f"{stem}.py").read_text())):
+            if isinstance(node, ast.Import):
+                edges |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module
+                if node.level:  # relative to the package (level 1 is the package itself)
+                    parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+                    base = ".".join(parts + ([node.module] if node.module else []))
+                edges |= {f"{base}.{a.name}" if f"{base}.{a.name}" in known else base
+                          for a in node.names}
+        graph[module] = sorted(edges & known - {module})
+    return graph
+
+
+def _a_cycle(graph):
+    """One import cycle of ``graph`` as a list of modules (first == last), or None."""
+    state = {}
+
+    def visit(node, path):
+        state[node] = "open"
+        for nxt in graph[node]:
+            if state.get(nxt) == "open":
+                return path[path.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt, path + [nxt])):
+                return found
+        state[node] = "done"
+        return None
+
+    for start in sorted(graph):
+        if start not in state and (found := visit(start, [start])):
+            return found
+    return None
+
+
+def test_the_workflows_modules_import_each_other_without_a_cycle():
+    graph = _workflows_imports()
+    # it sees imports at the top and inside functions (``main`` imports its commands' module)
+    assert "mspackings.workflows._batch" in graph["mspackings.workflows._plans"]
+    assert "mspackings.workflows._cli_jobs" in graph["mspackings.workflows.cli"]
+    assert _a_cycle(graph) is None, " -> ".join(_a_cycle(graph))
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _a_cycle({"a": ["b"], "b": ["c"], "c": []}) is None
+    assert _a_cycle({"a": ["b"], "b": ["c"], "c": ["a"]}) == ["a", "b", "c", "a"]

@@ -1,11 +1,10 @@
 """The energy model written once (docs/model.md, *Interactions*) and the boundary object.
 
-Tolerances: a central difference with step h has truncation error ``h^2 V''' / 6`` (first
-derivative) and ``h^2 V'''' / 12`` (second), plus rounding ``eps V / h`` and ``eps V / h^2``.
-The laws are quadratic in r inside the contact, ``V = (1/2)(1 - r/s)^2``: V''' = 0 there, so
-the truncation error vanishes and only rounding is left, about ``1e-16 / 1e-5 = 1e-11`` for the
-force and ``1e-16 / 1e-10 = 1e-6`` for the stiffness at h = 1e-5 (V and its derivatives are
-O(1) here). The bounds 1e-9 and 1e-5 leave a factor of about ten over that.
+The laws are checked against central differences of their energies at step ``H``: a central
+difference has truncation error ``h^2 V''' / 6`` (first derivative) and ``h^2 V'''' / 12``
+(second), plus rounding ``eps V / h`` and ``eps V / h^2``. The laws are quadratic in r inside
+the contact, ``V = (1/2)(1 - r/s)^2``: V''' = 0 there, so only rounding is left
+(``tolerances.FD_LAW_FORCE_ATOL`` and ``FD_LAW_STIFFNESS_ATOL`` say how much).
 """
 
 import numpy as np
@@ -14,6 +13,8 @@ import pytest
 from mspackings.enumerate import (BOUNDARIES, Scene, Walls, pair_energy, pair_force,
                                   pair_stiffness, pair_stress, pair_touches, wall_energy,
                                   wall_force, wall_stiffness)
+
+from tolerances import FD_LAW_FORCE_ATOL, FD_LAW_STIFFNESS_ATOL
 
 H = 1e-5
 
@@ -32,10 +33,11 @@ def test_pair_law_is_the_derivative_of_its_energy(s, frac):
     r = frac * s
     energy = lambda x: pair_energy(x, s)  # noqa: E731
     assert pair_touches(r * r, s) and not pair_touches(s * s * 1.0001, s)
-    assert pair_force(r, s) == pytest.approx(-_d1(energy, r), abs=1e-9)
-    assert pair_stiffness(s) == pytest.approx(_d2(energy, r), abs=1e-5)
+    assert pair_force(r, s) == pytest.approx(-_d1(energy, r), abs=FD_LAW_FORCE_ATOL)
+    assert pair_stiffness(s) == pytest.approx(_d2(energy, r), abs=FD_LAW_STIFFNESS_ATOL)
     # the stress term is V'(r) / r
-    assert pair_stress(pair_force(r, s), r) == pytest.approx(_d1(energy, r) / r, abs=1e-9)
+    assert pair_stress(pair_force(r, s), r) == pytest.approx(_d1(energy, r) / r,
+                                                           abs=FD_LAW_FORCE_ATOL)
 
 
 @pytest.mark.parametrize("a", [0.5, 0.626])
@@ -44,8 +46,10 @@ def test_pair_law_is_the_derivative_of_its_energy(s, frac):
 def test_wall_law_is_the_derivative_of_its_energy(a, frac, eps_w):
     h = frac * a
     energy = lambda x: wall_energy(x, a, eps_w)  # noqa: E731
-    assert wall_force(h, a, eps_w) == pytest.approx(-_d1(energy, h), abs=1e-9 * eps_w)
-    assert wall_stiffness(a, eps_w) == pytest.approx(_d2(energy, h), abs=1e-5 * eps_w)
+    assert wall_force(h, a, eps_w) == pytest.approx(-_d1(energy, h),
+                                                    abs=FD_LAW_FORCE_ATOL * eps_w)
+    assert wall_stiffness(a, eps_w) == pytest.approx(_d2(energy, h),
+                                                     abs=FD_LAW_STIFFNESS_ATOL * eps_w)
     assert wall_stiffness(0.5, eps_w) == 4 * eps_w  # 4 eps_w / sigma_s^2 for a small disk
 
 

@@ -17,6 +17,8 @@ from mspackings.workflows import open_catalog, run_campaign
 from mspackings.workflows._plans import BatchPlan
 from mspackings.workflows._protocols import PROTOCOLS, ProtocolSpec, register, settings_options
 
+from stores import assert_same_store
+
 SCENE = Scene(n=3, width=2.65)
 
 
@@ -60,10 +62,9 @@ def test_a_registered_protocol_runs_a_campaign_with_its_own_arrays(tmp_path, cou
                  max_trials=96, min_trials=96, batch_size=16, commit_interval=0)
     run_campaign(SCENE, tmp_path / "plain", protocol=Deposition(), client=threads,
                  max_trials=96, min_trials=96, batch_size=16, commit_interval=0)
-    a, b = open_catalog(tmp_path / "counted"), open_catalog(tmp_path / "plain")
+    assert_same_store(tmp_path / "counted", tmp_path / "plain")
+    a = open_catalog(tmp_path / "counted")
     assert a.attrs["protocol"]["name"] == "counted-deposition"
-    np.testing.assert_array_equal(a.trials["state"], b.trials["state"])
-    np.testing.assert_array_equal(a.states["positions"], b.states["positions"])
     rows = a.commits["trials_at_commit"]
     assert rows.size == a.attrs["n_commits"] and rows[-1] == 96
     np.testing.assert_array_equal(rows, a.commits["trials_done"])

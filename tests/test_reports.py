@@ -1,10 +1,9 @@
-"""Reports, estimators and catalog comparison (issue: reports)."""
+"""Reports and catalog comparison: the figures and numbers of a real campaign, compare against
+edited copies of a store, the scaling fit over stores."""
 
 import json
 import math
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,9 +15,10 @@ from mspackings.workflows import report as rep
 from mspackings.workflows._batch import run_batch
 from mspackings.workflows._catalog import Catalog
 from mspackings.workflows._campaign import identity_settings, versions
-from mspackings.workflows._estimators import (chao1, coverage, fit_exponential, good_turing_unseen,
-                                              wilson_interval)
 from mspackings.workflows._store import CatalogStore
+
+from clitools import cli
+from tolerances import NOISY_COPY
 
 
 def build_store(path, scene, seed, trials):
@@ -49,40 +49,6 @@ def _edit_copy(src, dst, edit):
     return dst
 
 
-# --- estimators -----------------------------------------------------------------------------
-def test_estimators_on_cases_worked_by_hand():
-    lo, hi = wilson_interval(5, 10)
-    z = 1.959963984540054
-    centre = (0.5 + z * z / 20) / (1 + z * z / 10)
-    half = z * math.sqrt(0.25 / 10 + z * z / 400) / (1 + z * z / 10)
-    assert (lo, hi) == pytest.approx((centre - half, centre + half))
-    assert good_turing_unseen([1, 1, 2, 6], 10) == 0.2
-    assert coverage([1, 1, 2, 6]) == pytest.approx(1 - 2 / 10)
-    assert chao1([1, 1, 1, 2, 5])[0] == 6.5  # 5 + 3*2 / (2*2)
-    assert chao1([1, 1, 3])[0] == 4.0  # 3 + 2*1 / (2*1)
-    est, lo, hi = chao1([3, 4, 5])
-    assert est == lo == hi == 3.0
-    est, lo, hi = chao1([1] * 6 + [2] * 2 + [9])
-    assert lo < est < hi and lo >= 9
-    a, se, b = fit_exponential([3, 4, 5, 6], np.exp(1.2 * np.array([3, 4, 5, 6]) + 0.3))
-    assert a == pytest.approx(1.2) and b == pytest.approx(0.3) and se == pytest.approx(0, abs=1e-9)
-
-
-def test_good_turing_tracks_the_unseen_mass_and_chao1_is_biased_low():
-    k = np.arange(1, 3001)
-    p = k ** -1.5
-    p /= p.sum()
-    gt, true, c1 = [], [], []
-    for seed in range(30):
-        counts = np.random.default_rng(seed).multinomial(4000, p)
-        seen = counts > 0
-        gt.append(good_turing_unseen(counts[seen], 4000))
-        true.append(p[~seen].sum())
-        c1.append(chao1(counts[seen])[0])
-    assert np.mean(gt) == pytest.approx(np.mean(true), rel=0.1)
-    assert max(c1) < len(k)  # far below the 3000 states present: a lower bound
-
-
 # --- compare ---------------------------------------------------------------------------------
 def test_compare_with_itself_its_mirror_and_a_perturbed_copy(n4_store, tmp_path):
     s = open_catalog(n4_store).attrs["n_states"]
@@ -104,7 +70,7 @@ def test_compare_with_itself_its_mirror_and_a_perturbed_copy(n4_store, tmp_path)
         other = _edit_copy(n4_store, tmp_path / edit.__name__, edit)
         res = rep.compare(other, n4_store)
         assert res["k_star"] == s and res["rms"] == 0.0
-        assert max(res["delta_r_nearest"]) < 1e-4
+        assert max(res["delta_r_nearest"]) < NOISY_COPY
 
 
 def test_compare_with_a_copy_missing_states(n4_store, tmp_path):
@@ -136,8 +102,7 @@ def test_compare_with_a_copy_missing_states(n4_store, tmp_path):
 
 def test_compare_refuses_other_systems(n4_store, tmp_path):
     other = build_store(tmp_path / "n3", Scene(n=3, width=2.65), 0, 50)
-    exe = [sys.executable, "-c", "import sys; from mspackings.workflows.cli import main; sys.exit(main())"]
-    proc = subprocess.run(exe + ["compare", str(n4_store), str(other)], capture_output=True, text=True)
+    proc = cli("compare", n4_store, other)
     assert proc.returncode == 2 and proc.stderr.startswith("mspackings: error:")
     assert "different systems" in proc.stderr and proc.stderr.count("\n") == 1
 
@@ -176,21 +141,3 @@ def test_scaling_fits_a(tmp_path, n4_store):
     s3, s4 = open_catalog(n3).attrs["n_states"], open_catalog(n4_store).attrs["n_states"]
     assert res["a"] == pytest.approx(math.log(s4 / s3))
     assert (tmp_path / "sc" / "scaling.png").stat().st_size > 0
-
-
-def test_distribution_chi_square_by_hand_and_pooling():
-    from scipy.stats import chi2
-
-    from mspackings.workflows.bench import chi_square
-    a = np.array([0] * 50 + [1] * 50)
-    b = np.array([0] * 70 + [1] * 30)
-    # by hand: column totals 120, 80 over 200 trials; expected 60 and 40 in each row
-    stat = 2 * ((50 - 60) ** 2 / 60 + (50 - 40) ** 2 / 40)
-    got = chi_square(a, b)
-    assert got[0] == pytest.approx(stat) and got[1] == 1
-    assert got[2] == pytest.approx(chi2.sf(stat, 1))
-    assert chi_square(a, a.copy()) == (0.0, 1, 1.0)
-    # outcomes expected fewer than 5 times are pooled into one bin: 3 bins, 2 degrees of freedom
-    rare_a = np.concatenate([a, [7, 8, -1]])
-    rare_b = np.concatenate([b, [9, -2]])
-    assert chi_square(rare_a, rare_b)[1] == 2

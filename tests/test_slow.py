@@ -7,6 +7,9 @@ from mspackings.enumerate import Deposition, Scene, random_start, relax, trial_r
 
 from mspackings.stability import analyze, stiffness_threshold
 
+from stores import assert_same_store
+from tolerances import SAME_PACKING
+
 pytestmark = pytest.mark.slow
 
 
@@ -14,9 +17,8 @@ def test_newton_finish_agrees_with_plain_md_in_every_one_of_1000_trials():
     """Plain MD is the oracle: the finish may only shorten a trial, never change its outcome.
 
     Both paths run the same trajectory up to the switch; from there the settling motion decays
-    onto the same minimum, so positions agree to the force threshold's resolution (a residual
-    force of 1e-14 on a contact of stiffness ~0.05 leaves ~1e-12; 1e-9 is far above that and
-    far below any distinct state, about 1e-2 apart).
+    onto the same minimum, so positions agree to the force threshold's resolution
+    (``tolerances.SAME_PACKING``).
     """
     scene = Scene(n=7, width=4.25314)
     agree, failures = 0, []
@@ -27,7 +29,7 @@ def test_newton_finish_agrees_with_plain_md_in_every_one_of_1000_trials():
         assert fast.converged and slow.converged
         a, b = analyze(scene, fast.positions), analyze(scene, slow.positions)
         ok = (np.array_equal(a.rattlers, b.rattlers) and a.contact_set() == b.contact_set()
-              and np.abs(fast.positions - slow.positions)[~a.rattlers].max() <= 1e-9)
+              and np.abs(fast.positions - slow.positions)[~a.rattlers].max() <= SAME_PACKING)
         agree += ok
         if not ok:
             failures.append((k, a.reason, b.reason))
@@ -53,13 +55,10 @@ def test_stiffness_thresholds_of_n7_packings():
 
 
 def test_default_campaign_is_the_same_on_one_and_two_workers(tmp_path):
-    from mspackings.workflows import open_catalog, run_campaign
+    from mspackings.workflows import run_campaign
     from mspackings.workflows._validate import DEFAULT_SCENE
     scene = Scene(**DEFAULT_SCENE)
     a = run_campaign(scene, tmp_path / "two", seed=0, workers=2)
     b = run_campaign(scene, tmp_path / "one", seed=0, workers=1, batch_size=100)
     assert a.saturated and (a.trials_done, a.n_states) == (b.trials_done, b.n_states)
-    ca, cb = open_catalog(tmp_path / "two"), open_catalog(tmp_path / "one")
-    for k in ca.states:
-        assert np.array_equal(ca.states[k], cb.states[k], equal_nan=ca.states[k].dtype.kind == "f")
-    assert np.array_equal(ca.trials["state"], cb.trials["state"])
+    assert_same_store(tmp_path / "two", tmp_path / "one")

@@ -13,18 +13,8 @@ from mspackings.stability import (SpectrumIndex, analyze, contacts, dynamical_ma
                                   same_spectrum, stiffness_threshold)
 from mspackings.stability._analysis import _find_rattlers, _numpy_analysis
 
-
-def _away_from_edges(rng, scene, margin=1e-5):
-    d = scene.diameters
-    n = scene.n
-    while True:
-        pos = np.stack([rng.uniform(0.35, scene.width - 0.35, n), rng.uniform(0.35, 1.8, n)], 1)
-        r = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-        s = 0.5 * (d[:, None] + d[None])
-        iu = np.triu_indices(n, 1)
-        h = np.concatenate([pos[:, 0], scene.width - pos[:, 0], pos[:, 1]]) - np.tile(d / 2, 3)
-        if np.abs(r - s)[iu].min() > margin and np.abs(h).min() > margin and (r < s)[iu].sum() >= 3:
-            return pos
+from tolerances import (ANALYTIC_REST_ATOL, EIGENSOLVER_EPS, FD_HESSIAN_RTOL, ROUNDING,
+                        ROUNDING_FLOOR, SYMMETRY_EIGEN_ATOL, ZERO_MODE_RTOL)
 
 
 def _forces(k, pos, p):
@@ -41,11 +31,12 @@ def test_hessian_matches_finite_differences_of_the_forces(rng, walls):
     p01 = Params(d, m, scene.cell.params, 0.01, 2.0, scene.damping, scene.fmax)
     h = 1e-6
     for _ in range(10):
-        pos = _away_from_edges(rng, scene)
+        pos = naive.away_from_edges(rng, scene.diameters, scene.width, edge=0.35, top=1.8,
+                                     margin=1e-5, overlaps=3)
         hess = np.empty((12, 12))
         k.hessian(pos, p01, 0.0, np.ones(6, bool), hess)
         fd = naive.fd_hessian(lambda x: _forces(k, x, p01), pos, h)
-        assert np.abs(hess - fd).max() < 1e-8 * max(1.0, np.abs(hess).max())
+        assert np.abs(hess - fd).max() < FD_HESSIAN_RTOL * max(1.0, np.abs(hess).max())
         np.testing.assert_array_equal(hess, hess.T)
         if walls:
             np.testing.assert_array_equal(hess, hessian(scene, pos, contact_force=0.0))
@@ -55,7 +46,8 @@ def test_free_connected_cluster_has_exactly_two_zero_modes(rng):
     k = kernels(Walls.kernel_key, False, False, True)
     scene = Scene(n=6, width=3.0)
     for _ in range(10):
-        pos = _away_from_edges(rng, scene)
+        pos = naive.away_from_edges(rng, scene.diameters, scene.width, edge=0.35, top=1.8,
+                                     margin=1e-5, overlaps=3)
         r = np.linalg.norm(pos[:, None] - pos[None], axis=2)
         s = 0.5 * (scene.diameters[:, None] + scene.diameters[None])
         import networkx as nx
@@ -65,11 +57,11 @@ def test_free_connected_cluster_has_exactly_two_zero_modes(rng):
         hess = np.empty((12, 12))
         k.hessian(pos, scene.params, 0.0, np.ones(6, bool), hess)
         lam, vec = np.linalg.eigh(hess)
-        zero = np.abs(lam) < 1e-10 * np.abs(lam).max()
+        zero = np.abs(lam) < ZERO_MODE_RTOL * np.abs(lam).max()
         # translations are exact zero modes; unstressed rotations would need a balanced cluster
         t = np.zeros((12, 2))
         t[0::2, 0] = t[1::2, 1] = 1 / math.sqrt(6)
-        np.testing.assert_allclose(hess @ t, 0, atol=1e-12)
+        np.testing.assert_allclose(hess @ t, 0, atol=ROUNDING)
         assert zero.sum() == 2
         return
     pytest.skip("no connected cluster drawn")  # pragma: no cover
@@ -140,14 +132,15 @@ def test_chains_of_rattlers_are_removed_round_by_round():
 
 def _same_analysis(a, b):
     """Equal analyses; eigenvalues to what two backward-stable eigensolvers of the same matrix
-    may differ by (a few eps ||D||; 64 eps max|lambda| allowed)."""
+    may differ by (:data:`tolerances.EIGENSOLVER_EPS`)."""
     assert (a.stable, a.reason, a.max_force) == (b.stable, b.reason, b.max_force)
     for name in ("rattlers", "pair_contacts", "wall_contacts"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     assert a.eigenvalues.shape == b.eigenvalues.shape
     if a.eigenvalues.size:
         scale = np.abs(b.eigenvalues).max()
-        assert np.abs(a.eigenvalues - b.eigenvalues).max() <= 64 * np.finfo(float).eps * scale
+        assert np.abs(a.eigenvalues - b.eigenvalues).max() <= \
+            EIGENSOLVER_EPS * np.finfo(float).eps * scale
 
 
 def test_compiled_ms_test_against_the_numpy_rounds():
@@ -221,7 +214,8 @@ def test_spectrum_is_unchanged_by_swaps_of_equal_disks_and_the_mirror(ms_packing
     for other in (swapped, mirrored):
         a = analyze(scene, other)
         assert a.stable
-        np.testing.assert_allclose(a.eigenvalues, base.eigenvalues, atol=1e-10, rtol=0)
+        np.testing.assert_allclose(a.eigenvalues, base.eigenvalues, atol=SYMMETRY_EIGEN_ATOL,
+                                   rtol=0)
         assert same_spectrum(a.eigenvalues, base.eigenvalues)
 
 
@@ -307,12 +301,11 @@ def test_a_cell_barely_wider_than_one_disk():
 def test_n1_and_n2_are_reported_not_crashes(n):
     """In width 2.65 one or two disks all end on the floor alone: rattlers, nothing left."""
     scene = Scene(n=n, width=2.65)
-    a_i = scene.diameters / 2
-    floor = a_i * (1 - scene.masses * scene.gamma * a_i / scene.wall_energy)
+    floor = naive.floor_rest_height(scene.diameters, scene.masses, scene.gamma, scene.wall_energy)
     for p in run_trials(scene, 0, range(4)).positions:
         a = analyze(scene, p)
         assert not a.stable and a.reason == "no non-rattler left" and a.rattlers.all()
-        np.testing.assert_allclose(p[:, 1], floor, atol=1e-12)
+        np.testing.assert_allclose(p[:, 1], floor, atol=ANALYTIC_REST_ATOL)
 
 
 def test_end_to_end_n3_every_trial_classified_and_states_stable_under_doubling():
@@ -336,11 +329,11 @@ def test_stiffness_threshold_of_a_simple_packing():
     path = stiffness_threshold(scene, pos, gamma_min=1e-5)
     assert path.gammas[0] == pytest.approx(1e-5)
     assert np.all(np.diff(path.gammas) > 0)
-    assert np.all(np.diff(np.log(path.gammas)) <= 0.02 + 1e-12)
+    assert np.all(np.diff(np.log(path.gammas)) <= 0.02 + ROUNDING)
     assert path.centroids.shape == (path.gammas.size, 2)
-    assert path.centroids[0, 0] <= scene.width / 2 + 1e-12
+    assert path.centroids[0, 0] <= scene.width / 2 + ROUNDING
     assert math.isfinite(path.gamma_star) and path.gamma_star > scene.gamma
-    assert path.gammas[-1] < path.gamma_star <= path.gammas[-1] * (1 + 1e-3) + 1e-15
+    assert path.gammas[-1] < path.gamma_star <= path.gammas[-1] * (1 + 1e-3) + ROUNDING_FLOOR
     # independently of the sweep: followed to just below gamma*, the packing holds; one step
     # past it, it is lost (not MS, or a jump of more than Delta R* / 10)
     (below,) = _follow(scene, pos, [path.gamma_star * (1 - 2e-3)])

@@ -1,4 +1,4 @@
-"""The compiled edge tracer against the NumPy one (:func:`trace_edge`) as the oracle.
+"""The compiled edge tracer against the NumPy one (``naive.hard.numpy_trace_edge``) as the oracle.
 
 Both solve the same equations with the same decision rules and tolerances, so the comparison is
 edge by edge: status, the constraint that closed, the active set, kind, forces and positions.
@@ -21,10 +21,18 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene
-from mspackings.enumerate._trace import (RANK_SUSPECT, USED_BISECTION, USED_SVD, _FAILED,
-                                         _trace, trace_edge_compiled)
-from mspackings.enumerate._vertices import (MAX_STEPS, RANK_TOL, Trace, Vertex, _geometry,
-                                            seed_vertex, trace_edge, vertex_from_positions, walk)
+from mspackings.enumerate.hard import Trace, Vertex, seed_vertex, vertex_from_positions, walk
+from mspackings.enumerate.hard import trace_edge as trace_edge_compiled
+from mspackings.enumerate.hard._constraints import RANK_TOL, geometry
+from mspackings.enumerate.hard._tracer import (FAILED, MAX_STEPS, RANK_SUSPECT, SETTINGS,
+                                               USED_BISECTION, USED_SVD, trace_with_flags)
+
+from naive.hard import numpy_trace_edge as trace_edge
+
+
+def _trace(scene, vertex, drop, ceiling=None, **switches):
+    """The compiled trace and its flags; ``rank_suspect`` / ``secant`` force the slow paths."""
+    return trace_with_flags(scene, vertex, drop, ceiling, SETTINGS._replace(**switches))
 
 POS_TOL = 1e-9
 FORCE_RTOL = 1e-9
@@ -133,7 +141,7 @@ def test_a_seven_disk_walk_matches():
 def test_a_drop_that_is_not_active_raises():
     scene = Scene(n=3, width=2.7)
     v = seed_vertex(scene)
-    inactive = next(k for k in range(_geometry(scene, None).size) if k not in v.active)
+    inactive = next(k for k in range(geometry(scene, None).size) if k not in v.active)
     for drop in (inactive, -1, 10**6):
         with pytest.raises(ValueError, match="not active"):
             trace_edge_compiled(scene, v, drop)
@@ -215,7 +223,7 @@ def test_an_ill_conditioned_vertex_is_traced_without_crashing():
                  [0.5, 0.500000073299016]]
     v = vertex_from_positions(scene, positions, (0, 1, 2, 5, 6, 9))
     assert v is not None
-    geom = _geometry(scene, None)
+    geom = geometry(scene, None)
     _, jac = geom.evaluate(v.positions.ravel())
     sv = np.linalg.svd(jac[list(v.active)], compute_uv=False)
     assert RANK_TOL < sv[-1] / sv[0] < RANK_SUSPECT        # suspect: the exact test runs
@@ -225,7 +233,7 @@ def test_an_ill_conditioned_vertex_is_traced_without_crashing():
         assert b.positions.shape == (3, 2) and np.isfinite(b.positions).all()
         assert 0 <= b.steps <= MAX_STEPS and b.length >= 0 and math.isfinite(b.length)
         if b.status == "failed":
-            assert b.reason in _FAILED.values() and b.vertex is None and b.added is None
+            assert b.reason in FAILED.values() and b.vertex is None and b.added is None
         elif b.status == "degenerate":
             assert b.reason.startswith(DEGENERATE_REASONS) and b.vertex is None
         else:
@@ -239,7 +247,7 @@ def test_a_pathological_walk_differs_only_at_ill_conditioned_starts():
     scene = Scene(n=3, width=2.0, ratio=1.0)
     stack = vertex_from_positions(scene, [[0.5, 0.5], [0.5, 1.5], [0.5, 2.5]], [0, 2, 3, 4, 5, 9])
     walk_ = walk(scene, [stack], mirror=False)                            # about 5 s
-    geom = _geometry(scene, walk_.ceiling)
+    geom = geometry(scene, walk_.ceiling)
     n_edges = differ = 0
     for v in walk_.vertices:
         _, jac = geom.evaluate(v.positions.ravel())

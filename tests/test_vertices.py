@@ -1,141 +1,22 @@
 """Hard-disk vertex enumeration against hand calculations and independent re-derivations.
 
-The oracles here do not reuse the module's geometry: gaps come from :func:`_gaps` below, their
-Jacobian from central finite differences of it, and configurations are compared by brute force
-over permutations of equal disks.
+The oracles (tests/naive/hard.py) do not reuse the package's geometry: gaps come from
+:func:`naive.hard.hard_gaps`, their Jacobian from central finite differences of it, and
+configurations are compared by brute force over permutations of equal disks.
 """
 
-import itertools
 import math
 
 import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene
-from mspackings.enumerate._vertices import (
-    FORCE_TOL, GAP_TOL, classify_vertex, constraint_labels, constraints, default_ceiling,
-    seed_vertex, trace_edge, vertex_forces, vertex_from_positions, walk)
+from mspackings.enumerate.hard import (FORCE_TOL, GAP_TOL, classify_vertex, constraint_labels,
+                                       constraints, default_ceiling, seed_vertex, trace_edge,
+                                       vertex_forces, vertex_from_positions, walk)
 
-
-# --- independent oracles ---------------------------------------------------------------------
-
-def _gaps(scene, positions, ceiling):
-    """Every constraint's gap, written out from the definitions, in constraint_labels order."""
-    p = np.asarray(positions, dtype=float).reshape(-1, 2)
-    d = scene.diameters
-    out = []
-    for label in constraint_labels(scene.n):
-        kind, i = label[0], label[1]
-        if kind == "pair":
-            j = label[2]
-            out.append(math.dist(p[i], p[j]) - 0.5 * (d[i] + d[j]))
-        elif kind == "left":
-            out.append(p[i, 0] - 0.5 * d[i])
-        elif kind == "right":
-            out.append(scene.width - p[i, 0] - 0.5 * d[i])
-        elif kind == "floor":
-            out.append(p[i, 1] - 0.5 * d[i])
-        else:
-            out.append(ceiling - p[i, 1] - 0.5 * d[i])
-    return np.array(out)
-
-
-def _fd_jacobian(scene, positions, ceiling, h=1e-6):
-    x = np.asarray(positions, dtype=float).ravel()
-    cols = []
-    for a in range(x.size):
-        e = np.zeros_like(x)
-        e[a] = h
-        cols.append((_gaps(scene, x + e, ceiling) - _gaps(scene, x - e, ceiling)) / (2 * h))
-    return np.array(cols).T
-
-
-def _grad_energy(scene):
-    g = np.zeros(2 * scene.n)
-    g[1::2] = scene.masses
-    return g
-
-
-def _symmetries(scene, p, q, mirror, tol=1e-7):
-    """Permutations (within species) and flags with transform(q)[i] == p[perm[i]]."""
-    found = []
-    for mirrored in ((False, True) if mirror else (False,)):
-        qq = np.array(q, dtype=float)
-        if mirrored:
-            qq[:, 0] = scene.width - qq[:, 0]
-        for perm in itertools.permutations(range(scene.n)):
-            if all(scene.species[i] == scene.species[perm[i]] for i in range(scene.n)) and \
-                    np.abs(qq - p[list(perm)]).max() < tol:
-                found.append((perm, mirrored))
-    return found
-
-
-def _same_sets(scene, a, b, mirror):
-    """Whether two lists of configurations are the same set up to the symmetries."""
-    if len(a) != len(b):
-        return False
-    left = list(b)
-    for p in a:
-        hit = next((k for k, q in enumerate(left) if _symmetries(scene, p, q, mirror)), None)
-        if hit is None:
-            return False
-        left.pop(hit)
-    return True
-
-
-def _jacobian(scene, positions):
-    """Analytic gradients of :func:`_gaps`, written out separately."""
-    p = np.asarray(positions, dtype=float).reshape(-1, 2)
-    rows = []
-    for label in constraint_labels(scene.n):
-        row, i = np.zeros(2 * scene.n), label[1]
-        if label[0] == "pair":
-            j = label[2]
-            u = (p[i] - p[j]) / math.dist(p[i], p[j])
-            row[2 * i:2 * i + 2], row[2 * j:2 * j + 2] = u, -u
-        else:
-            axis = label[0] in ("floor", "ceiling")
-            row[2 * i + axis] = 1.0 if label[0] in ("left", "floor") else -1.0
-        rows.append(row)
-    return np.array(rows)
-
-
-def _brute_force_vertices(scene, starts, rng):
-    """Every 2n-subset of constraints that can be full rank, Newton from random starts.
-
-    Independent of the walk: no edges, no continuation. Keeps solutions with every gap >= 0 and
-    exactly 2n gaps within GAP_TOL, distinct up to swaps of equal disks.
-    """
-    c, n, r = default_ceiling(scene), scene.n, scene.diameters / 2
-    labels = constraint_labels(n)
-    found = []
-    for subset in itertools.combinations(range(len(labels)), 2 * n):
-        named = [labels[k] for k in subset]
-        touched = [sum(i in lab[1:] for lab in named) for i in range(n)]
-        if min(touched) < 2 or any((a, i) in named and (b, i) in named
-                                   for i in range(n) for a, b in (("left", "right"), ("floor", "ceiling"))):
-            continue                        # a disk held by < 2 constraints, or width/height = d
-        rows = list(subset)
-        for _ in range(starts):
-            x = np.stack([rng.uniform(r, scene.width - r), rng.uniform(r, c - r)], 1).ravel()
-            for _ in range(30):
-                g = _gaps(scene, x, c)[rows]
-                p = x.reshape(-1, 2)
-                if np.abs(g).max() < 1e-13 or min(math.dist(a, b) for a, b in
-                                                  itertools.combinations(p, 2)) < 0.1:
-                    break
-                try:
-                    x = x - np.linalg.solve(_jacobian(scene, x)[rows], g)
-                except np.linalg.LinAlgError:
-                    break
-                if not np.isfinite(x).all() or np.abs(x).max() > 100:
-                    break
-            g = _gaps(scene, x, c)
-            if np.abs(g[rows]).max() > 1e-12 or g.min() < -1e-12 or (np.abs(g) < GAP_TOL).sum() != 2 * n:
-                continue
-            if not any(_symmetries(scene, q, x.reshape(-1, 2), False) for q in found):
-                found.append(x.reshape(-1, 2))
-    return found
+from naive.hard import (brute_force_vertices, hard_fd_jacobian, hard_gaps, hard_grad_energy,
+                   hard_same_sets, hard_symmetries)
 
 
 @pytest.fixture(scope="module")
@@ -158,8 +39,8 @@ def test_constraints_match_the_definitions_and_finite_differences(rng):
     pos = np.stack([rng.uniform(0.7, 2.4, 4), rng.uniform(0.7, 5.0, 4)], 1)
     gaps, jac = constraints(scene, pos, ceiling)
     assert len(gaps) == len(constraint_labels(4)) == 6 + 16
-    np.testing.assert_allclose(gaps, _gaps(scene, pos, ceiling), atol=1e-14)
-    np.testing.assert_allclose(jac, _fd_jacobian(scene, pos, ceiling), atol=1e-8)
+    np.testing.assert_allclose(gaps, hard_gaps(scene, pos, ceiling), atol=1e-14)
+    np.testing.assert_allclose(jac, hard_fd_jacobian(scene, pos, ceiling), atol=1e-8)
 
 
 def test_classify_vertex_rules():
@@ -212,16 +93,16 @@ def test_two_equal_disks_leaning_on_opposite_walls():
     assert walk_.closed and not walk_.degenerate and not walk_.failed
     ms = walk_.ms
     assert len(ms) == 2                         # the configuration and its mirror image
-    v = next(v for v in ms if _symmetries(scene, expected, v.positions, False))
-    perm, _ = _symmetries(scene, expected, v.positions, False)[0]
+    v = next(v for v in ms if hard_symmetries(scene, expected, v.positions, False))
+    perm, _ = hard_symmetries(scene, expected, v.positions, False)[0]
     labels = constraint_labels(2)
     for k, f in zip(v.active, v.forces):
         label = labels[k]
         label = (label[0],) + tuple(sorted(perm[i] for i in label[1:]))
         assert f == pytest.approx(by_hand[label], rel=1e-12)
     # J^T f = grad H with J from finite differences of the written-out gaps
-    jac = _fd_jacobian(scene, v.positions, c)[list(v.active)]
-    np.testing.assert_allclose(jac.T @ v.forces, _grad_energy(scene), atol=1e-7)
+    jac = hard_fd_jacobian(scene, v.positions, c)[list(v.active)]
+    np.testing.assert_allclose(jac.T @ v.forces, hard_grad_energy(scene), atol=1e-7)
     assert len(walk(scene, [seed_vertex(scene)], mirror=True).ms) == 1
     # the vertical stack at a wall is marginal (zero wall force on the top disk)
     stack = vertex_from_positions(scene, [[0.5, 0.5], [0.5, 1.5]], [0, 1, 2, 5])
@@ -236,14 +117,14 @@ def test_every_vertex_is_a_valid_vertex(walk_n3):
     c = walk_.ceiling
     assert walk_.closed and not walk_.degenerate and not walk_.failed
     for v in walk_.vertices:
-        gaps = _gaps(scene, v.positions, c)
+        gaps = hard_gaps(scene, v.positions, c)
         assert gaps.min() >= -1e-9
         assert len(v.active) == 2 * scene.n
         assert set(np.flatnonzero(np.abs(gaps) < GAP_TOL)) == set(v.active)
-        jac = _fd_jacobian(scene, v.positions, c)[list(v.active)]
+        jac = hard_fd_jacobian(scene, v.positions, c)[list(v.active)]
         sv = np.linalg.svd(jac, compute_uv=False)
         assert sv[-1] > 1e-6 * sv[0]
-        np.testing.assert_allclose(jac.T @ v.forces, _grad_energy(scene), atol=1e-6)
+        np.testing.assert_allclose(jac.T @ v.forces, hard_grad_energy(scene), atol=1e-6)
         np.testing.assert_allclose(v.forces, vertex_forces(scene, v.positions, v.active, c),
                                    rtol=1e-9, atol=1e-12)
         labels = [constraint_labels(scene.n)[k][0] for k in v.active]
@@ -266,7 +147,7 @@ def test_edges_join_vertices_that_share_all_but_one_constraint(walk_n3):
         assert trace.status == "vertex"
         shared = set(source.active) - {e.dropped}
         assert shared == set(trace.vertex.active) - {trace.added}
-        hits = _symmetries(scene, target.positions, trace.vertex.positions, False)
+        hits = hard_symmetries(scene, target.positions, trace.vertex.positions, False)
         assert len(hits) == 1
         perm, _ = hits[0]
 
@@ -284,20 +165,20 @@ def test_ms_vertices_are_strict_local_minima_and_unstable_ones_are_not(walk_n3, 
     for v in walk_.vertices:
         if v.kind not in ("ms", "unstable"):
             continue
-        jac = _fd_jacobian(scene, v.positions, c)[list(v.active)]
+        jac = hard_fd_jacobian(scene, v.positions, c)[list(v.active)]
         inverse = np.linalg.inv(jac)
         x0 = v.positions.ravel()
         h0 = m @ v.positions[:, 1]
         if v.kind == "ms":
             for u in rng.uniform(0, 1, (20, 2 * scene.n)):      # opening every contact a bit
                 x = x0 + 1e-5 * inverse @ u
-                assert _gaps(scene, x, c).min() >= -1e-12
+                assert hard_gaps(scene, x, c).min() >= -1e-12
                 assert m @ x[1::2] > h0
         else:
             u = np.zeros(2 * scene.n)
             u[np.argmin(v.forces)] = 1.0                         # open the pulling contact
             x = x0 + 1e-5 * inverse @ u
-            assert _gaps(scene, x, c).min() >= -1e-12
+            assert hard_gaps(scene, x, c).min() >= -1e-12
             assert m @ x[1::2] < h0
 
 
@@ -307,16 +188,16 @@ def test_mirror_identifies_pairs_of_mirror_images(walk_n3, walk_n3_mirror):
     scene, plain = walk_n3
     _, mirrored = walk_n3_mirror
     symmetric = [v for v in plain.vertices
-                 if _symmetries(scene, v.positions, v.positions, True) !=
-                 _symmetries(scene, v.positions, v.positions, False)]
+                 if hard_symmetries(scene, v.positions, v.positions, True) !=
+                 hard_symmetries(scene, v.positions, v.positions, False)]
     assert len(mirrored.vertices) == (len(plain.vertices) + len(symmetric)) / 2
     symmetric_ms = [v for v in symmetric if v.is_ms]
     assert len(mirrored.ms) == (len(plain.ms) + len(symmetric_ms)) / 2
     # each mirrored vertex is a plain one, and each plain one is a mirrored one up to the mirror
     for v in mirrored.vertices:
-        assert any(_symmetries(scene, u.positions, v.positions, False) for u in plain.vertices)
+        assert any(hard_symmetries(scene, u.positions, v.positions, False) for u in plain.vertices)
     for u in plain.vertices[::5]:
-        assert any(_symmetries(scene, v.positions, u.positions, True) for v in mirrored.vertices)
+        assert any(hard_symmetries(scene, v.positions, u.positions, True) for v in mirrored.vertices)
 
 
 def test_seed_order_does_not_change_the_vertex_set(walk_n3_mirror):
@@ -326,7 +207,7 @@ def test_seed_order_does_not_change_the_vertex_set(walk_n3_mirror):
     ab = walk(scene, [a, b], mirror=True)
     ba = walk(scene, [b, a], mirror=True)
     for w in (ab, ba):
-        assert _same_sets(scene, [v.positions for v in w.vertices],
+        assert hard_same_sets(scene, [v.positions for v in w.vertices],
                           [v.positions for v in reference.vertices], True)
         assert len(w.edges) == len(reference.edges)
 
@@ -343,7 +224,7 @@ def test_counts_do_not_depend_on_a_higher_ceiling(walk_n3):
     high = walk(scene, [seed_vertex(scene, ceiling=8.0)], ceiling=8.0, mirror=False)
     assert high.closed
     assert len(high.vertices) == len(walk_.vertices) and len(high.edges) == len(walk_.edges)
-    assert _same_sets(scene, [v.positions for v in high.ms], [v.positions for v in walk_.ms], False)
+    assert hard_same_sets(scene, [v.positions for v in high.ms], [v.positions for v in walk_.ms], False)
 
 
 # --- seeds ------------------------------------------------------------------------------------
@@ -355,7 +236,7 @@ def test_deposition_gives_a_vertex(n, width, rng):
     for _ in range(5):
         order = rng.permutation(n)
         v = seed_vertex(scene, x=rng.uniform(0, width, n), order=order)
-        gaps = _gaps(scene, v.positions, c)
+        gaps = hard_gaps(scene, v.positions, c)
         assert gaps.min() >= -1e-12
         assert set(np.flatnonzero(np.abs(gaps) < GAP_TOL)) == set(v.active)
         assert v.positions[:, 1].max() < c - 1.0     # nothing near the ceiling
@@ -385,14 +266,14 @@ def test_degenerate_ends_are_recorded_not_walked():
     assert walk_.closed and walk_.degenerate and not walk_.failed
     assert 2 * len(walk_.edges) + len(walk_.degenerate) == 2 * scene.n * len(walk_.vertices)
     for end in walk_.degenerate:
-        gaps = _gaps(scene, end.trace.positions, walk_.ceiling)
+        gaps = hard_gaps(scene, end.trace.positions, walk_.ceiling)
         assert gaps.min() > -1e-9
         if end.trace.reason.startswith("singular"):    # met near the degenerate point
             assert (np.abs(gaps) < 1e-7).sum() > 2 * scene.n
         else:
             assert (np.abs(gaps) < GAP_TOL).sum() > 2 * scene.n
     side_by_side = np.array([[0.5, 0.5], [1.5, 0.5]])
-    assert not any(_symmetries(scene, side_by_side, v.positions, False) for v in walk_.vertices)
+    assert not any(hard_symmetries(scene, side_by_side, v.positions, False) for v in walk_.vertices)
 
 
 def test_max_vertices_bounds_the_walk():
@@ -406,16 +287,16 @@ def test_max_vertices_bounds_the_walk():
 @pytest.mark.parametrize("width,ratio", [(1.5, 1.0), (2.65, 1.252)])
 def test_two_disks_walk_finds_every_vertex_of_a_brute_force_search(width, ratio, rng):
     scene = Scene(n=2, width=width, ratio=ratio)
-    found = _brute_force_vertices(scene, 10, rng)
+    found = brute_force_vertices(scene, 10, rng)
     walk_ = walk(scene, [seed_vertex(scene)], mirror=False)
-    assert _same_sets(scene, found, [v.positions for v in walk_.vertices], False)
+    assert hard_same_sets(scene, found, [v.positions for v in walk_.vertices], False)
 
 
 @pytest.mark.slow
 def test_three_disks_walk_finds_every_vertex_of_a_brute_force_search(walk_n3, rng):
     scene, walk_ = walk_n3
-    found = _brute_force_vertices(scene, 20, rng)           # about 30 s
-    assert _same_sets(scene, found, [v.positions for v in walk_.vertices], False)
+    found = brute_force_vertices(scene, 20, rng)           # about 30 s
+    assert hard_same_sets(scene, found, [v.positions for v in walk_.vertices], False)
 
 
 @pytest.mark.slow
@@ -427,9 +308,9 @@ def test_four_disks_walk_is_closed_and_consistent():
         assert w.closed and not w.degenerate and not w.failed
     assert 2 * len(plain.edges) == 2 * scene.n * len(plain.vertices)
     symmetric = [v for v in plain.vertices
-                 if len(_symmetries(scene, v.positions, v.positions, True)) > 1]
+                 if len(hard_symmetries(scene, v.positions, v.positions, True)) > 1]
     assert len(mirrored.vertices) == (len(plain.vertices) + len(symmetric)) / 2
     assert len(mirrored.ms) == (len(plain.ms) + sum(v.is_ms for v in symmetric)) / 2
     for v in plain.vertices:
-        gaps = _gaps(scene, v.positions, plain.ceiling)
+        gaps = hard_gaps(scene, v.positions, plain.ceiling)
         assert gaps.min() >= -1e-9 and set(np.flatnonzero(np.abs(gaps) < GAP_TOL)) == set(v.active)

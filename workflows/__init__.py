@@ -10,7 +10,8 @@ from ._campaign import CampaignResult, identity_settings, run_campaign, versions
 from ._catalog import Catalog
 from ._explore import ExploreResult, run_exploration
 from ._experiment import ImportResult, export_packings, import_measured, read_packings
-from ._store import FORMAT, StoreError, StoredCatalog, open_catalog
+from ._reader import StoreError, StoredCatalog, open_catalog
+from ._schema import FORMAT
 
 __all__ = ["run_campaign", "run_exploration", "ExploreResult", "CampaignResult", "open_catalog", "StoredCatalog", "StoreError",
            "FORMAT", "Catalog", "versions", "identity_settings",

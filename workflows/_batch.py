@@ -11,6 +11,8 @@ from mspackings.enumerate import Scene, Trials, Vibrated, run_chain, run_trials
 from mspackings.graphs import contacts_key
 from mspackings.stability import analyze, analyze_batch
 
+from ._registry import protocol_from_dict
+
 __all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part",
            "join_parts"]
 
@@ -64,8 +66,8 @@ def _classify(scene_obj, trials, mirror):
 
 def run_batch(scene: dict, protocol: dict, seed: int, start: int, stop: int,
               mirror: bool = True) -> BatchResult:
-    """Run trials ``start .. stop - 1`` and classify each; arguments are plain (picklable) data."""
-    from ._protocols import protocol_from_dict  # the registry (any deposition-like protocol)
+    """Run trials ``start .. stop - 1`` and classify each; arguments are plain (picklable) data
+    (``protocol`` as a registered protocol's settings dict: any deposition-like protocol)."""
     scene_obj = Scene.from_dict(scene)
     protocol_obj = protocol_from_dict(protocol)
     t0 = time.perf_counter()

@@ -1,48 +1,40 @@
 """Saturation campaigns on Dask: blocks of trials, merged in strict order into a Zarr catalog.
 
-The loop knows protocols only through their registry entry (:mod:`._protocols`): its plan runs
+The loop knows protocols only through their registry entry (:mod:`._registry`): its plan runs
 the blocks, its arrays are created with the store, and its commit rows are stored with each
-commit; settings are resolved and checked once, by :func:`._validate.prepare`.
+commit. Options, store and client, signals, commit cadence and progress are the runner's
+(:mod:`._runner`).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import signal
-import threading
 import time
-from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 
 from mspackings.enumerate import Scene
 
 from ._catalog import Catalog
-from ._cluster import LocalClient
-from ._protocols import protocol_spec
+from ._plans import PlanArgs
 from ._provenance import identity_settings, versions
 from ._rate import RecentRate
-from ._store import CatalogStore, check_new_store_path, store_lock
-from ._validate import check_int, check_number, prepare
+from ._protocols import protocol_spec
+from ._runner import (DEFAULT_COMMIT_INTERVAL, DEFAULT_CONNECT_TIMEOUT, DEFAULT_WORKERS,
+                      Interrupted, Job, RunSettings, check_settings, prepare_job, running)
+from ._store import CatalogStore
+from ._validate import check_int, check_number
 
-__all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings", "CampaignInterrupted",
+__all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings",
            "DEFAULT_BATCH", "DEFAULT_COMMIT_INTERVAL", "DEFAULT_MIN_TRIALS",
            "DEFAULT_MAX_TRIALS", "DEFAULT_SATURATION_FACTOR", "DEFAULT_WORKERS"]
 
 #: Trials per Dask task: 128 N = 7 trials take about 70 ms, long against a task's overhead
 #: (batches of 32 spent a sixth of a 2-worker run on that overhead).
 DEFAULT_BATCH = 512
-DEFAULT_COMMIT_INTERVAL = 5.0
 DEFAULT_MIN_TRIALS = 100
 DEFAULT_MAX_TRIALS = 10_000_000
 #: The factor of the saturation rule (docs/model.md): trials done >= 10 x the newest state's trial.
 DEFAULT_SATURATION_FACTOR = 10.0
-DEFAULT_WORKERS = 2
-
-
-class CampaignInterrupted(Exception):
-    """Raised inside the loop by SIGINT/SIGTERM; the campaign commits and returns."""
 
 
 @dataclass(frozen=True)
@@ -75,12 +67,24 @@ class CampaignResult:
                 "trials_per_second": self.trials_per_second}
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Run:
+    """One campaign run: its job, the catalog and its writer, what the store held before
+    (seconds, the protocol's ``commits/`` rows of its last commit) and the stopping rule."""
+
+    job: Job
     catalog: Catalog
-    store: CatalogStore
+    writer: CatalogStore
     wall_before: float
-    last_rows: dict  # the protocol's ``commits/`` rows of the last commit (a resume), or {}
+    last_rows: dict
+    min_trials: int
+    max_trials: int
+    factor: float
+
+    def done(self) -> bool:
+        c = self.catalog
+        return c.trials_done >= self.max_trials or (
+            c.trials_done >= self.min_trials and c.saturated(self.factor))
 
 
 def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, client=None,
@@ -89,7 +93,8 @@ def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, 
                  saturation_factor: float = DEFAULT_SATURATION_FACTOR,
                  workers: int = DEFAULT_WORKERS,
                  commit_interval: float = DEFAULT_COMMIT_INTERVAL, mirror: bool | None = None,
-                 progress=None, handle_signals: bool = True) -> CampaignResult:
+                 progress=None, handle_signals: bool = True, scheduler: str | None = None,
+                 connect_timeout: float = DEFAULT_CONNECT_TIMEOUT) -> CampaignResult:
     """Run or resume a saturation campaign into a Zarr catalog store.
 
     Trials are run in Dask batches and merged in strict trial order, so the catalog is the same
@@ -120,7 +125,7 @@ def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, 
     saturation_factor : float
         The factor of the saturation rule (docs/model.md: 10).
     workers : int
-        Worker processes of the local cluster (ignored with ``client``).
+        Worker processes of the local cluster (ignored with ``client`` or ``scheduler``).
     commit_interval : float
         Seconds between two commits at least (one also comes at the end and on a signal).
     mirror : bool, optional
@@ -131,62 +136,38 @@ def run_campaign(scene: Scene | dict | None, store, *, seed: int | None = None, 
         first batch with ``starting`` True.
     handle_signals : bool
         Commit and return on SIGINT/SIGTERM (main thread only).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` or a scheduler file to connect to instead (not with ``client``).
+    connect_timeout : float
+        Seconds to wait for ``scheduler``.
 
     Returns
     -------
     CampaignResult
     """
-    check_int("batch_size", batch_size, 1)
+    settings = RunSettings(batch_size, workers, commit_interval, progress, client, scheduler,
+                           connect_timeout, handle_signals)
+    check_settings(settings)
     check_int("min_trials", min_trials, 0)
     check_int("max_trials", max_trials, 1)
-    check_int("workers", workers, 1)
     check_number("saturation_factor", saturation_factor, 1.0)
-    check_number("commit_interval", commit_interval, 0.0)
-    scene, seed, protocol, mirror, attrs = prepare(store, scene, seed, protocol, mirror)
-    spec = protocol_spec(protocol)
-    path = check_new_store_path(store)
-    with ExitStack() as stack:
-        if attrs is not None:
-            stack.enter_context(store_lock(path))
-        if client is None:
-            client = stack.enter_context(LocalClient(workers))
-        if attrs is not None:
-            writer = CatalogStore.open_for_resume(path, attrs)
+    target = prepare_job(store, scene, seed, protocol, mirror, command="campaign")
+    with running(settings, target, raise_when_idle=True) as job:
+        writer = job.open_store({
+            "saturation_factor": saturation_factor,
+            "identity_disagreements": {"count": 0, "trials": []},
+            "spread_violations": {"count": 0, "trials": []}})
+        catalog, wall_before, last_rows = Catalog(target.scene, mirror=target.mirror), 0.0, {}
+        if target.attrs is not None:
             stored = writer.read()
-            catalog = Catalog.from_stored(scene, stored, mirror)
-            last_rows = ({name: stored.commits[name][-1] for name in
-                          (where.split("/")[1] for where in spec.arrays(scene.n, protocol)
-                           if where.startswith("commits/"))}
-                         if attrs["n_commits"] else {})
-            run = _Run(catalog, writer, float(attrs["wall_seconds"]), last_rows)
-        else:
-            writer = create_store(path, scene, seed, protocol, mirror, stack, {
-                "saturation_factor": saturation_factor,
-                "identity_disagreements": {"count": 0, "trials": []},
-                "spread_violations": {"count": 0, "trials": []}})
-            run = _Run(Catalog(scene, mirror=mirror), writer, 0.0, {})
-        return _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials,
-                     max_trials, saturation_factor, commit_interval, progress, handle_signals)
-
-
-def create_store(path, scene, seed, protocol, mirror, stack, attrs: dict) -> CatalogStore:
-    """A new store at ``path`` for a campaign or a walk, with the protocol's arrays.
-
-    It is built beside its place (locked) and renamed in: a kill while creating leaves no
-    half-made store at the path.
-    """
-    building = path.parent / f".{path.name}.creating-{os.getpid()}"
-    shutil.rmtree(building, ignore_errors=True)
-    building.mkdir(parents=True)
-    stack.enter_context(store_lock(building))
-    CatalogStore.create(building, scene.n, {
-        "scene": scene.to_dict(), "protocol": protocol.to_dict(), "seed": seed,
-        "identity": identity_settings(mirror), "versions": versions(), **attrs},
-        protocol_spec(protocol).arrays(scene.n, protocol))
-    if path.is_dir():
-        path.rmdir()  # an empty directory given as the store (prepare checked it)
-    os.rename(building, path)
-    return CatalogStore.reopen(path)
+            catalog = Catalog.from_stored(target.scene, stored, target.mirror)
+            wall_before = float(target.attrs["wall_seconds"])
+            arrays = protocol_spec(target.protocol).arrays(target.scene.n, target.protocol)
+            if target.attrs["n_commits"]:
+                last_rows = {where.split("/")[1]: stored.commits[where.split("/")[1]][-1]
+                             for where in arrays if where.startswith("commits/")}
+        return _loop(_Run(job, catalog, writer, wall_before, last_rows, min_trials,
+                          max_trials, saturation_factor))
 
 
 def _attrs(catalog: Catalog, factor: float) -> dict:
@@ -196,133 +177,97 @@ def _attrs(catalog: Catalog, factor: float) -> dict:
             "spread_violations": {"count": len(catalog.violations), "trials": catalog.violations}}
 
 
-def _loop(run, client, scene, seed, protocol, mirror, batch_size, min_trials, max_trials, factor,
-          commit_interval, progress, handle_signals):
+def _loop(run: _Run) -> CampaignResult:
+    """Submit, merge in trial order and commit until the run is done, interrupted or fails."""
     from distributed import as_completed
 
-    catalog, writer = run.catalog, run.store
-    start_time = time.perf_counter()
+    job, catalog, writer, t = run.job, run.catalog, run.writer, run.job.target
     first_trial = catalog.trials_done
-    rate = RecentRate(first_trial, start_time)
+    rate = RecentRate(first_trial, job.start)
     merge_seconds = commit_seconds = 0.0
-    interrupted = threading.Event()
-    busy = threading.Event()  # merging or committing: a signal then only marks the run
-
-    workers = max(1, len(client.scheduler_info().get("workers", {})))
-    args = (client, scene, protocol, seed, mirror, batch_size, max_trials, workers)
-    plan = protocol_spec(protocol).plan(*args, catalog.trials_done, run.last_rows)
-
-    def done() -> bool:
-        return catalog.trials_done >= max_trials or (
-            catalog.trials_done >= min_trials and catalog.saturated(factor))
+    signals = job.signals
+    plan = protocol_spec(t.protocol).plan(PlanArgs(
+        job.client, t.scene, t.protocol, t.seed, t.mirror, job.settings.batch_size,
+        run.max_trials, job.workers, catalog.trials_done, run.last_rows))
 
     def commit():
         nonlocal commit_seconds
-        t = time.perf_counter()
-        busy.set()
-        try:
-            writer.commit(catalog, _attrs(catalog, factor), run.wall_before + t - start_time,
-                          plan.commit_rows(catalog.trials_done))
-        finally:
-            busy.clear()
-        commit_seconds += time.perf_counter() - t
-        if interrupted.is_set():
-            raise CampaignInterrupted
-
-    previous = {}
-    if handle_signals and threading.current_thread() is threading.main_thread():
-        def on_signal(signum, frame):
-            first = not interrupted.is_set()
-            interrupted.set()
-            if first and not busy.is_set():
-                raise CampaignInterrupted
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, on_signal)
-
-    if progress is not None:  # before the first batch: a new machine compiles the engine now
-        progress({"trials_done": first_trial, "n_states": catalog.n_states, "starting": True,
-                  "last_new_trial": catalog.last_new_trial, "seconds": run.wall_before,
-                  "trials_per_second": math.nan, "p_new": math.nan})
-    queue = as_completed()
-    last_commit = time.perf_counter()
-
-    def submit():
-        for future in plan.submit():
-            queue.add(future)
+        commit_seconds += job.commit(lambda: writer.commit(
+            catalog, _attrs(catalog, run.factor), run.wall_before + job.seconds(),
+            plan.commit_rows(catalog.trials_done)))
+        if signals:
+            raise Interrupted
 
     def final_commit():
         plan.cancel()
         try:
             commit()
-        except CampaignInterrupted:
+        except Interrupted:
             pass
 
     failure = None
     merging = False  # still True when a failure came out of a merge
-    unsaved = False
-    try:
-        if not done():
-            submit()
-            for future in queue:
-                plan.receive(future)
-                t = time.perf_counter()
-                merged_from = catalog.trials_done
-                busy.set()  # a batch is merged whole (or up to the stop), never cut by a signal
-                merging = True
-                try:
-                    while (batch := plan.ready.get(catalog.trials_done)) is not None \
-                            and not done():
-                        del plan.ready[catalog.trials_done]
-                        merged = catalog.merge_batch(batch, stop=max_trials,
-                                                     saturation=(factor, min_trials))
-                        plan.merged(batch, merged)
-                finally:
-                    busy.clear()
-                merging = False
-                merge_seconds += time.perf_counter() - t
-                if interrupted.is_set():
-                    raise CampaignInterrupted
-                if progress is not None:
-                    progress(_snapshot(catalog, rate, start_time, run.wall_before))
-                if done():
-                    break
-                unsaved = unsaved or catalog.trials_done > merged_from
-                if unsaved and time.perf_counter() - last_commit >= commit_interval:
-                    commit()
-                    unsaved = False
-                    last_commit = time.perf_counter()
-                submit()
-    except CampaignInterrupted:
-        pass
-    except BaseException as exc:  # a runtime failure keeps what was merged whole
-        failure = exc
-    try:
+    with signals:
+        # before the first batch: a new machine compiles the engine now
+        job.report({"trials_done": first_trial, "n_states": catalog.n_states, "starting": True,
+                    "last_new_trial": catalog.last_new_trial, "seconds": run.wall_before,
+                    "trials_per_second": math.nan, "p_new": math.nan})
+        queue = as_completed()
+        unsaved = False
+        try:
+            if not run.done():
+                queue.update(plan.submit())
+                for future in queue:
+                    plan.receive(future)
+                    started = job.seconds()
+                    merged_from = catalog.trials_done
+                    merging = True  # a batch is merged whole (or up to the stop), never cut
+                    with signals.shielded():
+                        while (batch := plan.ready.get(catalog.trials_done)) is not None \
+                                and not run.done():
+                            del plan.ready[catalog.trials_done]
+                            merged = catalog.merge_batch(batch, stop=run.max_trials,
+                                                         saturation=(run.factor, run.min_trials))
+                            plan.merged(batch, merged)
+                    merging = False
+                    merge_seconds += job.seconds() - started
+                    if signals:
+                        raise Interrupted
+                    job.report(_snapshot(catalog, rate, job, run.wall_before))
+                    if run.done():
+                        break
+                    unsaved = unsaved or catalog.trials_done > merged_from
+                    if unsaved and job.commit_due():
+                        commit()
+                        unsaved = False
+                    queue.update(plan.submit())
+        except Interrupted:
+            pass
+        except BaseException as exc:  # a runtime failure keeps what was merged whole
+            failure = exc
         if merging:  # a batch half-merged (an error, or KeyboardInterrupt without the
             plan.cancel()  # handlers) is not committed: the store keeps its last commit
         else:
             final_commit()
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     if failure is not None:
         raise failure
-    elapsed = time.perf_counter() - start_time
-    stopped = ("interrupted" if interrupted.is_set() and not done() else
-               "saturated" if catalog.saturated(factor) and catalog.trials_done >= min_trials
-               else "max-trials")
+    elapsed = job.seconds()
+    saturated = catalog.saturated(run.factor)
+    stopped = ("interrupted" if signals and not run.done() else
+               "saturated" if saturated and catalog.trials_done >= run.min_trials else
+               "max-trials")
     return CampaignResult(
-        str(writer.path), stopped, catalog.saturated(factor), catalog.trials_done,
+        str(writer.path), stopped, saturated, catalog.trials_done,
         catalog.n_states, catalog.last_new_trial, catalog.ms_trials, run.wall_before + elapsed,
         elapsed, catalog.trials_done - first_trial, merge_seconds, commit_seconds,
         len(catalog.disagreements), len(catalog.violations),
         tuple(catalog.sampled_only()) if any(catalog.explored) else ())
 
 
-def _snapshot(catalog, rate, start_time, wall_before) -> dict:
+def _snapshot(catalog, rate, job, wall_before) -> dict:
     now = time.perf_counter()
     done = catalog.trials_done
     return {"trials_done": done, "n_states": catalog.n_states,
-            "last_new_trial": catalog.last_new_trial, "seconds": wall_before + now - start_time,
+            "last_new_trial": catalog.last_new_trial, "seconds": wall_before + now - job.start,
             "trials_per_second": rate.update(done, now),
             "p_new": catalog.singletons() / done if done else math.nan}
-

@@ -11,6 +11,7 @@ order so that the catalog is the same for any worker count or batch size.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,7 +19,8 @@ from mspackings.enumerate import Scene
 from mspackings.graphs import SAME_MICROSTATE, distance_from, paired_distances
 from mspackings.stability import SPECTRUM_TOLERANCE, SpectrumIndex
 
-__all__ = ["Catalog", "StateIndex", "counts_and_spreads", "NOT_MS", "NOT_CONVERGED", "UNWRITTEN"]
+__all__ = ["Catalog", "CatalogRows", "StateIndex", "counts_and_spreads", "NOT_MS",
+           "NOT_CONVERGED", "UNWRITTEN"]
 
 NOT_MS, NOT_CONVERGED, UNWRITTEN = -1, -2, -9
 
@@ -31,6 +33,30 @@ def counts_and_spreads(trial_state, trial_distance, n_states: int):
     spread = np.zeros(n_states)
     np.maximum.at(spread, states[ms], np.asarray(trial_distance, dtype=np.float64)[ms])
     return count, spread
+
+
+@dataclass(frozen=True)
+class CatalogRows:
+    """What a commit stores of a catalog (:meth:`Catalog.rows`), by the store's array names.
+
+    ``trials`` holds the trial log from trial ``trials_from`` on (``state``, ``distance``).
+    ``states`` holds the first packings from state ``states_from`` on (``positions``,
+    ``rattlers``, ``eigenvalues``, ``graph_key``) and, whole, the columns that change after a
+    state is founded (``count``, ``spread``, ``first_trial``, ``explored``, ``gamma_star``).
+    """
+
+    trials_from: int
+    states_from: int
+    trials: dict
+    states: dict
+
+    @property
+    def trials_done(self) -> int:
+        return self.trials_from + len(self.trials["state"])
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states["count"])
 
 
 class StateIndex:
@@ -145,13 +171,26 @@ class Catalog:
         self.disagreements: list[int] = []
         self.violations: list[int] = []
 
-    # --- the states' columns, as the store writes them --------------------------------------
+    # --- the states' columns ---------------------------------------------------------------
     positions = property(lambda self: self.states.positions)
     rattlers = property(lambda self: self.states.rattlers)
     eigenvalues = property(lambda self: self.states.eigenvalues)
     graph_key = property(lambda self: self.states.graph_key)
     explored = property(lambda self: self.states.explored)
     gamma_star = property(lambda self: self.states.gamma_star)
+
+    def rows(self, trials_from: int = 0, states_from: int = 0) -> CatalogRows:
+        """What a commit stores when ``trials_from`` trials and ``states_from`` states are
+        stored already (:class:`CatalogRows`: the rows from there on, the columns whole)."""
+        st, s = self.states, states_from
+        return CatalogRows(trials_from, s, trials={"state": self.trial_state[trials_from:],
+                                                   "distance": self.trial_distance[trials_from:]},
+                           states={"positions": st.positions[s:], "rattlers": st.rattlers[s:],
+                                   "eigenvalues": st.eigenvalues[s:], "graph_key": st.graph_key[s:],
+                                   "count": list(self.count), "spread": list(self.spread),
+                                   "first_trial": list(self.first_trial),
+                                   "explored": list(st.explored),
+                                   "gamma_star": list(st.gamma_star)})
 
     # --- sizes ---------------------------------------------------------------------------
     @property

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import sys
 import time
 
+from ._cli_base import PROG, SCENE_OPTIONS, UsageError
 from ._protocols import campaign_protocols, settings_options
-from ._validate import InvalidParameter, check_number, store_exists
-from .cli import PROG, SCENE_OPTIONS, UsageError
+from ._validate import InvalidParameter, store_exists
 
 __all__ = ["cmd_campaign", "cmd_explore", "option_message", "protocol_fields"]
 
@@ -97,7 +96,6 @@ def _progress_printer(quiet: bool, verbose: bool):
         f"P(new) {snap['p_new']:.2e}"))
 
 
-
 def _explore_printer(quiet: bool, verbose: bool):
     return _live_printer(quiet, verbose, lambda snap: (
         f"{snap['stage']:>6}  vertices {snap['vertices_done']:>8d}/{snap['n_vertices']:<8d} "
@@ -113,57 +111,38 @@ def _warn_sampled_only(states, what, advice):
                      f"evidence that the walk is incomplete; {advice}\n")
 
 
-
-def _connect(args):
-    from distributed import Client
-    address = args.scheduler
-    try:
-        if os.path.isfile(address):
-            return Client(scheduler_file=address, timeout=args.connect_timeout)
-        return Client(address, timeout=args.connect_timeout)
-    except (OSError, TimeoutError) as exc:
-        raise UsageError(f"--scheduler {address}: no answer within {args.connect_timeout:g} s ({exc})") from None
-
-
-def _run_job(args, client, job):
+def _run_job(args, job):
     """Run a campaign or an exploration: the library's bad-input errors exit 2 (a parameter
-    named as its option), the client is closed, a live progress line is ended."""
+    named as its option), a live progress line is ended."""
     from mspackings.workflows import StoreError
     try:
         return job()
     except (StoreError, ValueError) as exc:  # bad input found by the library (exit 2)
         raise UsageError(option_message(exc)) from None
     finally:
-        if client is not None:
-            client.close()
         if not args.quiet and sys.stderr.isatty():
             sys.stderr.write("\n")
 
 
-def _check_connect_timeout(args):
-    try:
-        check_number("connect_timeout", args.connect_timeout, 0.0, low_open=True)
-    except InvalidParameter as exc:
-        raise UsageError(option_message(exc)) from None
+#: Where a job runs and how often it commits: the options every job takes (``_run_options``).
+RUN_OPTIONS = ("workers", "scheduler", "connect_timeout", "commit_interval")
 
 
 def _job_options(args, names) -> dict:
     """The options the user gave (the library's defaults apply to the others)."""
-    return {k: getattr(args, k) for k in names if getattr(args, k, None) is not None}
+    return {k: getattr(args, k) for k in names + RUN_OPTIONS if getattr(args, k, None) is not None}
 
 
 def cmd_campaign(args) -> int:
     from mspackings.workflows import run_campaign
 
-    _check_connect_timeout(args)
     protocol = _protocol_options(args)
-    client = _connect(args) if args.scheduler else None
-    result = _run_job(args, client, lambda: run_campaign(
-        _scene_options(args), args.store, client=client, protocol=protocol,
+    result = _run_job(args, lambda: run_campaign(
+        _scene_options(args), args.store, protocol=protocol,
         mirror=None if args.no_mirror is None else False,
         progress=_progress_printer(args.quiet, args.verbose),
         **_job_options(args, ("seed", "batch_size", "min_trials", "max_trials",
-                              "saturation_factor", "workers", "commit_interval"))))
+                              "saturation_factor"))))
     if result.sampled_only:
         _warn_sampled_only(result.sampled_only, "sampling found", "explore STORE again: it seeds "
                            "a walk from them")
@@ -179,15 +158,12 @@ def cmd_campaign(args) -> int:
 def cmd_explore(args) -> int:
     from mspackings.workflows import run_exploration
 
-    _check_connect_timeout(args)
-    client = _connect(args) if args.scheduler else None
-    result = _run_job(args, client, lambda: run_exploration(
-        _scene_options(args), args.store, client=client,
+    result = _run_job(args, lambda: run_exploration(
+        _scene_options(args), args.store,
         mirror=None if args.no_mirror is None else False,
         escape=not args.no_escape, gamma_star=not args.no_gamma_star,
         progress=_explore_printer(args.quiet, args.verbose),
-        **_job_options(args, ("seed", "workers", "ceiling", "seeds", "max_vertices", "chunk",
-                              "commit_interval"))))
+        **_job_options(args, ("seed", "ceiling", "seeds", "max_vertices", "chunk"))))
     if result.sampled_only:
         _warn_sampled_only(result.sampled_only, "even after seeding a walk from them, the walk "
                            "has not found", "the walk is stopped (--max-vertices) or incomplete")

@@ -9,7 +9,7 @@ import os
 
 import numpy as np
 
-from .cli import UsageError
+from ._cli_base import UsageError
 
 __all__ = ["cmd_states", "cmd_info", "cmd_report", "cmd_scaling", "cmd_compare", "cmd_import",
            "cmd_export", "cmd_bench", "state_rows", "ORIGINS"]

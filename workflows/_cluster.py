@@ -1,10 +1,13 @@
-"""The embedded default cluster: local worker processes, one thread each."""
+"""Where a job's Dask tasks run: the embedded local cluster, or a scheduler's."""
 
 from __future__ import annotations
 
 import logging
+import os
 
-__all__ = ["LocalClient"]
+from ._validate import InvalidParameter
+
+__all__ = ["LocalClient", "connect"]
 
 
 class LocalClient:
@@ -24,3 +27,21 @@ class LocalClient:
     def __exit__(self, *exc):
         self.client.close()
         self.cluster.close()
+
+
+def connect(address: str, timeout: float):
+    """A client of the scheduler at ``address`` (``tcp://HOST:PORT`` or a scheduler file).
+
+    Raises
+    ------
+    InvalidParameter
+        If no scheduler answers within ``timeout`` seconds (parameter ``scheduler``).
+    """
+    from distributed import Client
+    try:
+        if os.path.isfile(address):
+            return Client(scheduler_file=address, timeout=timeout)
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise InvalidParameter("scheduler", f"scheduler {address}: no answer within "
+                                            f"{timeout:g} s ({exc})") from None

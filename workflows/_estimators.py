@@ -1,4 +1,5 @@
-"""Estimators of what a catalog has not seen yet, and interval helpers (pure functions)."""
+"""Estimators of what a catalog has not seen yet, interval helpers, and the two-sample
+statistics of state distributions that the benchmarks use (pure functions)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["wilson_interval", "good_turing_unseen", "coverage", "chao1", "states_curve",
-           "frequency_counts", "fit_exponential"]
+           "frequency_counts", "fit_exponential", "outcome_counts", "chi_square",
+           "total_variation", "resample_counts", "sampling_level"]
 
 Z95 = 1.959963984540054
 
@@ -151,3 +153,86 @@ def fit_exponential(n, ns) -> tuple[float, float, float]:
     fit = stats.linregress(x, y)
     se = float(fit.stderr) if x.size > 2 else math.nan
     return float(fit.slope), se, float(fit.intercept)
+
+
+def outcome_counts(ids) -> dict:
+    """Trials per state: ``{state id: count}`` over the ids >= 0 (negative ids, the outcomes
+    that are no state, are left out).
+
+    Examples
+    --------
+    >>> outcome_counts([2, 0, 2, -1, 2])
+    {0: 1, 2: 3}
+    """
+    ids = np.asarray(ids)
+    keys, counts = np.unique(ids[ids >= 0], return_counts=True)
+    return dict(zip(keys.tolist(), counts.tolist()))
+
+
+def chi_square(ids_a, ids_b, min_expected: float = 5.0) -> tuple[float, int, float]:
+    """Two-sample chi-square over outcomes, with rare outcomes pooled.
+
+    Parameters
+    ----------
+    ids_a, ids_b : array_like of int
+        One outcome per trial: a state id, or a negative code (not MS, unconverged), which
+        counts as an outcome too.
+    min_expected : float
+        Outcomes whose expected count in either sample is below this are pooled into one bin
+        (the chi-square approximation needs it).
+
+    Returns
+    -------
+    statistic, dof, p : float, int, float
+        ``(0.0, 0, 1.0)`` when fewer than two bins are left.
+
+    Examples
+    --------
+    >>> stat, dof, p = chi_square([0] * 50 + [1] * 50, [0] * 70 + [1] * 30)
+    >>> round(stat, 3), dof
+    (8.333, 1)
+    """
+    ids_a, ids_b = np.asarray(ids_a), np.asarray(ids_b)
+    keys = np.union1d(ids_a, ids_b)
+    table = np.array([[np.sum(ids == k) for k in keys] for ids in (ids_a, ids_b)], dtype=float)
+    expected = table.sum(axis=0) * table.sum(axis=1)[:, None] / table.sum()
+    rare = expected.min(axis=0) < min_expected
+    table = np.column_stack([table[:, ~rare], table[:, rare].sum(axis=1)]) if rare.any() else table
+    table = table[:, table.sum(axis=0) > 0]
+    if table.shape[1] < 2:
+        return 0.0, 0, 1.0
+    stat, p, dof, _ = stats.chi2_contingency(table, correction=False)
+    return float(stat), int(dof), float(p)
+
+
+def total_variation(a: dict, b: dict) -> float:
+    """Total-variation distance ``(1/2) sum_k |P_a(k) - P_b(k)|`` between two count tables.
+
+    Examples
+    --------
+    >>> total_variation({0: 3, 1: 1}, {0: 1, 2: 1})  # (3/4, 1/4, 0) against (1/2, 0, 1/2)
+    0.5
+    """
+    keys = set(a) | set(b)
+    na, nb = sum(a.values()), sum(b.values())
+    return 0.5 * sum(abs(a.get(k, 0) / na - b.get(k, 0) / nb) for k in keys)
+
+
+def resample_counts(rng, counts: dict) -> dict:
+    """A multinomial resample of a count table: as many trials, drawn from its frequencies."""
+    keys = list(counts)
+    p = np.array([counts[k] for k in keys], dtype=float)
+    draw = rng.multinomial(int(p.sum()), p / p.sum())
+    return dict(zip(keys, draw.tolist()))
+
+
+def sampling_level(rng, counts: dict, draws: int = 200) -> float:
+    """The total-variation distance that sampling alone leaves between two samples of the size
+    of ``counts``: the median over ``draws`` pairs of multinomial resamples of it.
+
+    A distance between two measured distributions is read against this level: well above it,
+    they differ; near it, no difference is detectable at that sample size.
+    """
+    return float(np.median([total_variation(resample_counts(rng, counts),
+                                            resample_counts(rng, counts))
+                            for _ in range(draws)]))

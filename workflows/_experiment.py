@@ -22,7 +22,7 @@ from mspackings.graphs import SAME_MICROSTATE, contacts_key, distance
 from mspackings.stability import analyze
 
 from ._provenance import identity_settings, versions
-from ._catalog import counts_and_spreads
+from ._catalog import Catalog
 from ._protocols import ProtocolSpec, register
 from ._store import CatalogStore, StoreError, check_store_path, open_catalog
 
@@ -136,8 +136,7 @@ def _check_trial(scene, xy, d, overlap_tol, diameter_tol):
     pos = np.ascontiguousarray(xy[order])
     a = 0.5 * scene.diameters
     slack = overlap_tol * a
-    if np.any(pos[:, 0] < a - slack) or np.any(pos[:, 0] > scene.width - a + slack) \
-            or np.any(pos[:, 1] < a - slack):
+    if np.any(scene.cell.wall_gaps(pos) < (a - slack)[:, None]):
         return "outside", None
     sig = a[:, None] + a[None, :]
     r = np.sqrt(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(axis=2))
@@ -249,7 +248,6 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
         state[t] = found
 
     n_states = len(firsts)
-    count, spread = counts_and_spreads(state, dist, n_states)
     model = [_model(scene, p, mirror) for p in firsts]
     kept = int((state >= 0).sum())
     attrs = {
@@ -269,8 +267,11 @@ def import_measured(file, store, scene: Scene, *, length_unit: str = "sigma",
                    "skipped": {r: len(v) for r, v in skipped.items() if v},
                    "skipped_trials": {r: v[:1000] for r, v in skipped.items() if v}},
     }
-    catalog = _MeasuredCatalog(scene, firsts, first_trial, count, spread, state, dist,
-                               [m[3] for m in model])
+    catalog = Catalog.from_arrays(  # measured: Delta R over all disks, no spectra
+        scene, positions=np.reshape(firsts, (n_states, scene.n, 2)),
+        rattlers=np.zeros((n_states, scene.n), dtype=bool),
+        eigenvalues=np.full((n_states, 2 * scene.n), np.nan), first_trial=first_trial,
+        graph_key=[m[3] for m in model], trial_state=state, trial_distance=dist, mirror=mirror)
     building = path.parent / f".{path.name}.creating-{os.getpid()}"
     shutil.rmtree(building, ignore_errors=True)
     building.parent.mkdir(parents=True, exist_ok=True)
@@ -304,21 +305,6 @@ def _model(scene, pos, mirror):
     return True, res.positions, lam, contacts_key(scene.species, a.rattlers, a.pair_contacts,
                                                   a.wall_contacts, mirror=mirror,
                                                   wall_names=a.wall_names)
-
-
-class _MeasuredCatalog:
-    """The attributes :meth:`CatalogStore.commit` reads, for an imported catalog."""
-
-    def __init__(self, scene, firsts, first_trial, count, spread, state, dist, keys):
-        s = len(firsts)
-        self.trials_done, self.n_states = int(state.size), s
-        self.trial_state, self.trial_distance = state.tolist(), dist.tolist()
-        self.positions = list(np.array(firsts).reshape(s, scene.n, 2))
-        self.rattlers = [np.zeros(scene.n, dtype=bool)] * s  # measured: Delta R over all disks
-        self.eigenvalues = [np.full(2 * scene.n, np.nan)] * s
-        self.first_trial, self.graph_key = list(first_trial), list(keys)
-        self.count, self.spread = count.tolist(), spread.tolist()
-        self.explored, self.gamma_star = [False] * s, [np.nan] * s
 
 
 def export_packings(store, file, *, position_noise: float = 0.0, seed: int = 0) -> int:

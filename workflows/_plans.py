@@ -9,24 +9,43 @@ names the rows it must store at each commit to be resumed (``commit_rows``).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._batch import join_parts, run_batch, run_chain_part
 
-__all__ = ["BatchPlan", "ChainPlan"]
+__all__ = ["PlanArgs", "BatchPlan", "ChainPlan"]
+
+
+@dataclass(frozen=True)
+class PlanArgs:
+    """What a plan runs: the campaign's client, scene, protocol settings, seed and identity
+    option, trials per task, the trial bound, the worker count, the first trial not merged,
+    and the protocol's ``commits/`` rows of the last commit (a resume; else empty)."""
+
+    client: object
+    scene: object
+    protocol: object
+    seed: int
+    mirror: bool
+    batch_size: int
+    max_trials: int
+    workers: int
+    next_start: int
+    last_rows: dict = field(default_factory=dict)
 
 
 class BatchPlan:
     """Deposition: independent batches of consecutive trials, at most 4 per worker in flight."""
 
-    def __init__(self, client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
-                 next_start, last_rows=None):
-        self.client = client
-        self.task = (scene.to_dict(), protocol.to_dict(), seed)
-        self.mirror, self.batch_size, self.max_trials = mirror, batch_size, max_trials
-        self.max_in_flight = 4 * workers
-        self.next_start = next_start
+    def __init__(self, args: PlanArgs):
+        self.client = args.client
+        self.task = (args.scene.to_dict(), args.protocol.to_dict(), args.seed)
+        self.mirror, self.batch_size = args.mirror, args.batch_size
+        self.max_trials = args.max_trials
+        self.max_in_flight = 4 * args.workers
+        self.next_start = args.next_start
         self.pending: dict = {}
         self.ready: dict = {}  # start trial -> BatchResult, waiting for the merge
 
@@ -63,18 +82,16 @@ class ChainPlan(BatchPlan):
     """Vibrated chains: a block of cycles is one task per group of chains, each task depending
     on its group's task of the previous block; a block is merged once all its groups are in."""
 
-    def __init__(self, client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
-                 next_start, last_rows=None):
-        super().__init__(client, scene, protocol, seed, mirror, batch_size, max_trials, workers,
-                         next_start)
-        k = protocol.chains
-        self.k, self.n = k, scene.n
-        groups = min(k, workers)
+    def __init__(self, args: PlanArgs):
+        super().__init__(args)
+        k = args.protocol.chains
+        self.k, self.n = k, args.scene.n
+        groups = min(k, args.workers)
         bounds = [round(g * k / groups) for g in range(groups + 1)]
         self.groups = [tuple(range(bounds[g], bounds[g + 1])) for g in range(groups)]
-        self.cycles = max(1, math.ceil(batch_size / max(len(g) for g in self.groups)))
-        self.first = next_start  # trials below it are merged already (a resume)
-        self.next_cycle = next_start // k
+        self.cycles = max(1, math.ceil(args.batch_size / max(len(g) for g in self.groups)))
+        self.first = args.next_start  # trials below it are merged already (a resume)
+        self.next_cycle = args.next_start // k
         self.blocks: dict = {}  # first cycle -> {group: ChainPart}
         self.group_of: dict = {}  # future key -> group
         self.max_blocks = 4
@@ -82,7 +99,7 @@ class ChainPlan(BatchPlan):
         if self.next_cycle == 0:
             self.previous = [None] * groups
         else:
-            starts = np.asarray(last_rows["chain_positions"], dtype=np.float64)
+            starts = np.asarray(args.last_rows["chain_positions"], dtype=np.float64)
             self.previous = [starts[list(g)] for g in self.groups]
             for c in range(k):
                 self.outputs[(self.next_cycle - 1) * k + c] = starts[c]

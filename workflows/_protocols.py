@@ -1,86 +1,20 @@
-"""Protocols as an interface: one registry of what a campaign needs to know about a protocol.
-
-A protocol is its settings (a frozen dataclass with ``name``, ``to_dict`` and ``from_dict``),
-how a block of its trials runs on Dask (a plan class, see :mod:`._plans`), the extra arrays
-its stores hold, and a check that refuses a scene it cannot run. The campaign loop, the store,
-the command line (whose options are generated from the settings' fields) and the report read
-this registry only. Adding a protocol is one new module that calls :func:`register`.
+"""The built-in campaign protocols (deposition, vibrated) in the registry (:mod:`._registry`,
+whose names are offered here too), and the settings' fields as command-line options.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import re
-from dataclasses import dataclass, field
 
 from mspackings.enumerate import Deposition, Vibrated
 
 from ._plans import BatchPlan, ChainPlan
-from ._store import StoreError
+from ._registry import (PROTOCOLS, ProtocolSpec, campaign_protocols, protocol_from_dict,
+                        protocol_spec, register)
 
 __all__ = ["ProtocolSpec", "register", "PROTOCOLS", "protocol_spec", "protocol_from_dict",
            "campaign_protocols", "settings_options"]
-
-
-@dataclass(frozen=True)
-class ProtocolSpec:
-    """One protocol as the workflows see it.
-
-    Attributes
-    ----------
-    name : str
-        The name stored in a store's ``protocol`` attribute.
-    settings : type
-        Frozen dataclass of the settings, with ``to_dict`` and ``from_dict``.
-    plan : type or None
-        The plan that runs blocks of trials on Dask; ``None`` for a protocol that cannot run a
-        campaign (a measured catalog is imported, not sampled).
-    arrays : callable
-        ``arrays(n, settings) -> {path: (row shape, dtype, fill, rows per chunk or None)}``: the
-        arrays its stores hold beside the common ones (``commits/...`` ones get one row per
-        commit from the plan's ``commit_rows``).
-    check : callable
-        ``check(scene, settings)`` raises ValueError for a scene the protocol cannot run.
-    """
-
-    name: str
-    settings: type | None
-    plan: type | None = None
-    arrays: object = field(default=lambda n, settings: {})
-    check: object = field(default=lambda scene, settings: None)
-
-
-#: The registered protocols by name.
-PROTOCOLS: dict[str, ProtocolSpec] = {}
-
-
-def register(spec: ProtocolSpec) -> ProtocolSpec:
-    """Add a protocol to the registry (by its name); returns it."""
-    PROTOCOLS[spec.name] = spec
-    return spec
-
-
-def campaign_protocols() -> dict[str, ProtocolSpec]:
-    """The registered protocols that can run a campaign."""
-    return {name: spec for name, spec in PROTOCOLS.items() if spec.plan is not None}
-
-
-def protocol_spec(protocol) -> ProtocolSpec:
-    """The registry entry of a settings object (or of a name)."""
-    name = protocol if isinstance(protocol, str) else getattr(protocol, "name", None)
-    if name not in PROTOCOLS:
-        raise ValueError(f"protocol {name!r} is not one of {', '.join(sorted(PROTOCOLS))}")
-    return PROTOCOLS[name]
-
-
-def protocol_from_dict(data: dict):
-    """The settings object a store's ``protocol`` attribute describes (a campaign protocol)."""
-    name = data.get("name")
-    runnable = campaign_protocols()
-    if name not in runnable:
-        raise StoreError(f"protocol {name!r} cannot run a campaign; campaign protocols are "
-                         f"{', '.join(sorted(runnable))}")
-    return runnable[name].settings.from_dict(data)
 
 
 def _field_help(settings: type) -> dict:

@@ -17,7 +17,8 @@ from pathlib import Path
 from mspackings.enumerate import Scene, acceptance_rate
 
 from ._protocols import campaign_protocols, protocol_from_dict, protocol_spec
-from ._store import RULES_REVISION, StoreError, check_store_path, read_attributes
+from ._reader import StoreError, check_store_path, read_attributes
+from ._schema import RULES_REVISION
 
 __all__ = ["InvalidParameter", "check_int", "check_number", "prepare", "DEFAULT_SCENE",
            "DEFAULT_SEED"]

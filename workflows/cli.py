@@ -16,17 +16,9 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import sys  # noqa: E402
 
+from ._cli_base import BENCHMARKS, PROG, SCENE_OPTIONS, UsageError  # noqa: E402
 
-PROG = "mspackings"
-#: The benchmarks of ``mspackings.workflows.bench``, by name, stated here so that building the
-#: parser does not load the engine; the benchmark module takes its choices from this.
-BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change")
-#: The Scene options of the commands that make a store (the defaults: ``_validate.DEFAULT_SCENE``).
-SCENE_OPTIONS = ("n", "width", "height", "ratio", "gamma", "fmax")
-
-
-class UsageError(Exception):
-    """Bad input: exit 2."""
+__all__ = ["main", "build_parser", "PROG", "BENCHMARKS", "SCENE_OPTIONS", "UsageError"]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,6 +1,7 @@
 """Slow, obvious reference implementations of the model (docs/model.md), for tests only.
 
-Nothing here is shared with the package: plain Python loops over the formulas as written.
+Nothing here is shared with the package: plain Python loops over the formulas as written. The
+hard-disk limit's oracles are in :mod:`naive.hard` (re-exported here).
 """
 
 import itertools
@@ -153,3 +154,100 @@ def brute_distance(pos_a, pos_b, species, width, mirror=True):
                 total += float(((pos_a[g] - image[list(p)]) ** 2).sum())
             best = min(best, total)
     return math.sqrt(best)
+
+
+# --- analytic rest positions, the plain integrator, the moving floor, estimators, graphs,
+# and the random inputs of the finite-difference comparisons ----------------------------------
+
+def floor_rest_height(diam, load, g, eps_w=2.0):
+    """Height of the centre of a disk of diameter ``diam`` resting on the floor and carrying
+    the weight of the mass ``load`` (its own and what rests on it): the floor's force
+    ``eps_w (1 - y / a) / a`` equals ``load g``, a = diam / 2 (elementwise)."""
+    a = np.asarray(diam) / 2
+    return a * (1 - np.asarray(load) * g * a / eps_w)
+
+
+def pair_rest_distance(s, load, g):
+    """Centre distance of a pair of contact distance ``s`` carrying the weight of the mass
+    ``load`` straight down: the pair force ``(1 - r / s) / s`` equals ``load g``."""
+    return s * (1 - s * load * g)
+
+
+def balanced_column(width, g, eps_w=2.0):
+    """Two unit disks stacked on the floor at mid-width, exactly in force balance: the floor
+    carries both weights, the pair the top one. The top disk balanced on the bottom one is a
+    saddle: the pair's stress term gives it a negative lateral stiffness."""
+    h = floor_rest_height(1.0, 2.0, g, eps_w)
+    x = 0.5 * width
+    return np.array([[x, h], [x, h + pair_rest_distance(1.0, 1.0, g)]])
+
+
+def velocity_verlet(total_force, pos, vel, inv_mass, dt, steps):
+    """``steps`` steps of velocity Verlet as one plain loop, the forces after each drift taken
+    at the half-kicked velocity (as a damping force must be). ``total_force(x, v)`` returns
+    the (n, 2) total force; returns the positions and velocities."""
+    x, v = np.array(pos, dtype=float), np.array(vel, dtype=float)
+    f = total_force(x, v)
+    for _ in range(steps):
+        v += 0.5 * dt * f * inv_mass
+        x += dt * v
+        f = total_force(x, v)
+        v += 0.5 * dt * f * inv_mass
+    return x, v
+
+
+def moving_floor_energy(pos, vel, diam, mass, width, g, floor_y, eps_w=2.0):
+    """Mechanical energy with the floor at height ``floor_y``: the fixed-floor model with every
+    disk lowered by ``floor_y``, plus ``m g floor_y`` for each disk (gravity's zero stays at
+    y = 0), plus the kinetic energy."""
+    shifted = np.asarray(pos) - [0.0, floor_y]
+    mass = np.asarray(mass)
+    return (energy(shifted, diam, mass, width, g, eps_w) + floor_y * g * mass.sum()
+            + 0.5 * float(np.sum(mass[:, None] * np.asarray(vel) ** 2)))
+
+
+def wilson_interval(k, n, z):
+    """The Wilson score interval of k successes in n trials, in closed form."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
+
+
+def isomorphic(a, b, mirror=True):
+    """Whether two contact networks are isomorphic, disks matched by species and walls by name
+    (left and right as one, the mirror, when ``mirror``): networkx's VF2 search."""
+    import networkx as nx
+
+    def coloured(g):
+        h = g.copy()
+        for v, d in h.nodes(data=True):
+            side = mirror and v in ("left", "right")
+            d["_c"] = ("disk", d["species"]) if d["kind"] == "disk" else \
+                ("wall", "side" if side else v)
+        return h
+
+    return nx.is_isomorphic(coloured(a), coloured(b), node_match=lambda x, y: x["_c"] == y["_c"])
+
+
+def small_disk_between_walls(g):
+    """Whether a small disk (species 0) of a contact network touches both side walls."""
+    return any(d["kind"] == "disk" and d["species"] == 0 and {"left", "right"} <= set(g.adj[v])
+               for v, d in g.nodes(data=True))
+
+
+def away_from_edges(rng, diam, width, edge, top, margin, overlaps):
+    """A random configuration with at least ``overlaps`` overlapping pairs, every pair distance
+    and wall gap farther than ``margin`` from its contact edge (where the forces have a kink,
+    which a finite difference must not straddle): x in [edge, width - edge], y in [edge, top]."""
+    diam = np.asarray(diam)
+    n = diam.size
+    s = 0.5 * (diam[:, None] + diam[None])
+    iu = np.triu_indices(n, 1)
+    while True:
+        pos = np.stack([rng.uniform(edge, width - edge, n), rng.uniform(edge, top, n)], axis=1)
+        r = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        h = np.concatenate([pos[:, 0], width - pos[:, 0], pos[:, 1]]) - np.tile(diam / 2, 3)
+        if np.abs(r - s)[iu].min() > margin and np.abs(h).min() > margin and \
+                (r < s)[iu].sum() >= overlaps:
+            return pos

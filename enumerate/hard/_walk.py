@@ -1,0 +1,277 @@
+"""The walk: a breadth-first search over the vertices of the hard-disk limit along every edge.
+
+Vertices are found up to swaps of equal disks (and the mirror image, by default) with
+:mod:`._symmetry`; each edge is traced once, from either end, by :func:`._tracer.trace_edge`.
+An edge ending where a further constraint is within ``GAP_TOL`` of closing ends at a
+*degenerate* point: it is recorded as a dead end and not walked on, as is a failed trace.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._scene import Scene
+from ._constraints import geometry
+from ._symmetry import matches, relabel, signature
+from ._tracer import Trace, trace_edge
+from ._vertex import vertex_from_positions
+
+__all__ = ["Edge", "DeadEnd", "Walk", "Walker", "walk"]
+
+
+@dataclass(frozen=True)
+class Edge:
+    """An edge between vertex ids: ``dropped`` opens at ``source``, ``added`` at ``target``."""
+
+    source: int
+    dropped: int
+    target: int
+    added: int
+    length: float
+
+
+@dataclass(frozen=True)
+class DeadEnd:
+    """A trace from vertex ``source`` dropping ``dropped`` that reached no usable vertex."""
+
+    source: int
+    dropped: int
+    trace: Trace
+
+    @property
+    def status(self) -> str:
+        """``"failed"`` or ``"degenerate"`` (a seed or a trace ending where more than 2n close)."""
+        return "failed" if self.trace.status == "failed" else "degenerate"
+
+
+@dataclass(frozen=True, eq=False)
+class Walk:
+    """Result of :func:`walk`: the distinct vertices and edges found, and the dead ends.
+
+    ``vertices`` (tuple of Vertex, ids are indices), ``edges`` (tuple of Edge, each traced once),
+    ``degenerate`` and ``failed`` (tuples of DeadEnd), ``closed`` (every edge of every vertex
+    traced and ``max_vertices`` not hit), ``n_traces`` (calls of :func:`trace_edge`) and
+    ``seconds`` (wall time).
+    """
+
+    scene: Scene
+    ceiling: float
+    mirror: bool
+    vertices: tuple
+    edges: tuple
+    degenerate: tuple
+    failed: tuple
+    closed: bool
+    n_traces: int
+    seconds: float
+
+    def count(self, kind: str) -> int:
+        """Number of vertices of one kind (see :func:`classify_vertex`)."""
+        return sum(v.kind == kind for v in self.vertices)
+
+    @property
+    def ms(self) -> tuple:
+        """The MS vertices."""
+        return tuple(v for v in self.vertices if v.is_ms)
+
+
+class Walker:
+    """The state of a breadth-first walk, advanced one vertex at a time.
+
+    Vertices get ids in the order they are found; vertex ``a`` is *processed* by tracing each of
+    its active constraints in index order, skipping those already traced (from either end, or as
+    the image of a traced one under a symmetry of the vertex). Processing vertices strictly in
+    id order makes the result a function of the seeds alone: traces may be computed ahead, in
+    any order and on any machine (:func:`trace_edge` is a pure function), and merged here.
+
+    Parameters
+    ----------
+    scene : Scene
+    ceiling : float or None
+        ``None`` gives :func:`default_ceiling`.
+    mirror : bool
+        Whether a configuration and its mirror image are one vertex.
+    """
+
+    def __init__(self, scene: Scene, ceiling: float | None = None, mirror: bool = True):
+        self.scene, self.mirror = scene, bool(mirror)
+        self.geometry = geometry(scene, ceiling)
+        self.ceiling = self.geometry.ceiling
+        self.vertices: list = []
+        self.edges: list = []
+        self.dead_ends: list = []     # DeadEnd, in the order they were met
+        self.next_vertex = 0          # vertices below it are processed
+        self.n_traces = 0
+        self._symmetries: list = []
+        self._traced: list = []       # per vertex: constraint -> edge id or dead-end status
+        self._buckets: dict = {}
+        self.kind_counts = Counter()  # vertices found, by kind
+
+    @property
+    def degenerate(self) -> list:
+        """Dead ends at degenerate points (seeds with source -1 included)."""
+        return [d for d in self.dead_ends if d.status == "degenerate"]
+
+    @property
+    def failed(self) -> list:
+        """Traces that failed."""
+        return [d for d in self.dead_ends if d.status == "failed"]
+
+    @property
+    def closed(self) -> bool:
+        """Every edge of every vertex found is traced."""
+        return self.next_vertex == len(self.vertices)
+
+    def find(self, vertex):
+        """(id, table mapping its constraint indices to the stored vertex's), or None."""
+        for vid in self._buckets.get(signature(self.geometry, vertex.active, self.mirror), ()):
+            if abs(self.vertices[vid].energy - vertex.energy) > 1e-6:
+                continue
+            for perm, mirrored in matches(self.scene, self.vertices[vid].positions,
+                                           vertex.positions, self.mirror):
+                return vid, relabel(self.geometry, perm, mirrored)
+        return None
+
+    def _add(self, vertex) -> int:
+        vid = len(self.vertices)
+        self.vertices.append(vertex)
+        self.kind_counts[vertex.kind] += 1
+        self._symmetries.append([relabel(self.geometry, p, m) for p, m in
+                                 matches(self.scene, vertex.positions, vertex.positions, self.mirror)])
+        self._traced.append({})
+        self._buckets.setdefault(signature(self.geometry, vertex.active, self.mirror), []).append(vid)
+        return vid
+
+    def _mark(self, vid, k, outcome):
+        for table in self._symmetries[vid]:
+            self._traced[vid].setdefault(int(table[k]), outcome)
+
+    def add_seed(self, vertex) -> int:
+        """Add a start vertex (re-solved with this walk's ceiling) unless known; its id.
+
+        Raises ValueError when it is not a vertex with this ceiling.
+        """
+        solved = vertex_from_positions(self.scene, vertex.positions, vertex.active, self.ceiling)
+        if solved is None:
+            raise ValueError("a seed is not a vertex with this ceiling")
+        hit = self.find(solved)
+        return self._add(solved) if hit is None else hit[0]
+
+    def pending(self, vid: int) -> list:
+        """Active constraints of vertex ``vid`` not traced yet (now; merging may trace more)."""
+        traced = self._traced[vid]
+        return [k for k in self.vertices[vid].active if k not in traced]
+
+    def process(self, traces=None, tracer=None, max_vertices: int | None = None) -> bool:
+        """Process vertex ``next_vertex``: merge a trace of each of its untraced constraints.
+
+        ``traces`` maps a constraint to a trace computed ahead (any order); missing ones are
+        computed with ``tracer(scene, vertex, drop, ceiling)`` (default :func:`trace_edge`, the
+        compiled tracer; a test passes the NumPy oracle).
+        Returns False, leaving the vertex unprocessed, when a new vertex would make more than
+        ``max_vertices``; vertices found before that stay.
+        """
+        a = self.next_vertex
+        tracer = tracer or trace_edge
+        traces = traces or {}
+        for k in self.vertices[a].active:
+            if k in self._traced[a]:
+                continue
+            trace = traces.get(k)
+            if trace is None:
+                trace = tracer(self.scene, self.vertices[a], k, self.ceiling)
+            self.n_traces += 1
+            if not self._merge(a, k, trace, max_vertices):
+                return False
+        self.next_vertex = a + 1
+        return True
+
+    def _merge(self, a, k, trace, max_vertices):
+        if trace.status != "vertex":
+            self.dead_ends.append(DeadEnd(a, k, trace))
+            self._mark(a, k, trace.status)
+            return True
+        hit = self.find(trace.vertex)
+        if hit is None:
+            if max_vertices is not None and len(self.vertices) >= max_vertices:
+                return False
+            b, table = self._add(trace.vertex), np.arange(self.geometry.size)
+        else:
+            b, table = hit
+        added = int(table[trace.added])
+        if sorted(int(table[c]) for c in trace.vertex.active) != list(self.vertices[b].active):
+            self.dead_ends.append(DeadEnd(a, k, trace))
+            self._mark(a, k, "degenerate")
+            return True
+        outcome = self._traced[b].get(added, len(self.edges))
+        self._mark(a, k, outcome)
+        self._mark(b, added, outcome)
+        if outcome == len(self.edges):
+            self.edges.append(Edge(a, int(k), b, added, trace.length))
+        return True
+
+    def restore_edge(self, edge: Edge):
+        """Re-enter an edge traced before (a resumed walk)."""
+        self._mark(edge.source, edge.dropped, len(self.edges))
+        self._mark(edge.target, edge.added, len(self.edges))
+        self.edges.append(edge)
+
+    def restore_dead_end(self, dead: DeadEnd):
+        """Re-enter a dead end recorded before (a resumed walk)."""
+        self.dead_ends.append(dead)
+        if dead.source >= 0:
+            self._mark(dead.source, dead.dropped, dead.status)
+
+    def add_degenerate_seed(self, positions, reason: str = "degenerate seed"):
+        """Record a start that is no vertex (more than 2n constraints close): a dead end with
+        source -1, kept so that its soft relaxation can still be tried."""
+        positions = np.array(positions, dtype=float).reshape(-1, 2)
+        self.dead_ends.append(DeadEnd(-1, -1, Trace("degenerate", None, None, positions, 0.0, 0,
+                                                    reason)))
+
+    def restore_vertex(self, vertex) -> int:
+        """Re-enter a vertex found before, in id order (a resumed walk)."""
+        return self._add(vertex)
+
+    def result(self, seconds: float = math.nan) -> Walk:
+        """The walk so far as a frozen :class:`Walk`."""
+        return Walk(self.scene, self.ceiling, self.mirror, tuple(self.vertices), tuple(self.edges),
+                    tuple(self.degenerate), tuple(self.failed), self.closed, self.n_traces, seconds)
+
+
+def walk(scene: Scene, seeds, ceiling: float | None = None, mirror: bool = True,
+         max_vertices: int = 20000, tracer=None) -> Walk:
+    """Breadth-first search over vertices along every edge, from the seed vertices.
+
+    Parameters
+    ----------
+    scene : Scene
+    seeds : sequence of Vertex
+        Start vertices (e.g. from :func:`seed_vertex`); they are re-solved with this ceiling.
+    ceiling : float or None
+        ``None`` gives :func:`default_ceiling`.
+    mirror : bool
+        Whether a configuration and its mirror image are one vertex.
+    max_vertices : int
+        The walk stops (``closed`` False) when a new vertex would exceed this.
+    tracer : callable or None
+        ``tracer(scene, vertex, drop, ceiling) -> Trace``; default :func:`trace_edge`.
+
+    Returns
+    -------
+    Walk
+        Vertices up to swaps of equal disks (and mirror), edges traced once each, degenerate and
+        failed dead ends, and whether every edge of every vertex was traced.
+    """
+    start = time.perf_counter()
+    walker = Walker(scene, ceiling, mirror)
+    for seed in seeds:
+        walker.add_seed(seed)
+    while not walker.closed and walker.process(tracer=tracer, max_vertices=max_vertices):
+        pass
+    return walker.result(time.perf_counter() - start)

@@ -1,0 +1,269 @@
+"""The stages of one exploration run (:func:`._explore.run_exploration`): seeds, the walk, the
+carry to the soft scene, the escape moves and gamma*, each merged on the client in a fixed
+order and committed through the runner's job (:mod:`._runner`)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from mspackings.enumerate.hard import Walker, seed_from_packing, trace_edge
+
+from ._catalog import Catalog
+from ._explore_tasks import carry_task, default_seeds, escape_task, gamma_star_task, trace_task
+from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, NOT_CARRIED
+from ._walk_store import restore_walk, walk_rows
+
+__all__ = ["Exploration", "PACKING_CHUNK"]
+
+#: Packings per Dask task of the carry, escape and gamma* stages.
+PACKING_CHUNK = 16
+
+
+class Exploration:
+    """One run: the walker, the catalog and its store writer, on a runner's job."""
+
+    def __init__(self, job, writer, stored, ceiling):
+        t = job.target
+        self.job, self.writer = job, writer
+        self.scene, self.mirror, self.ceiling = t.scene, t.mirror, ceiling
+        self.chunk = job.settings.batch_size
+        self.scene_dict = t.scene.to_dict()
+        self.client_seconds = self.walk_seconds = 0.0
+        self.walker = Walker(t.scene, ceiling, t.mirror)
+        if stored is None:
+            self.catalog = Catalog(t.scene, mirror=t.mirror)
+            self.info = dict(EMPTY_EXPLORATION)
+            self.attrs = {"identity_disagreements": {"count": 0, "trials": []},
+                          "spread_violations": {"count": 0, "trials": []}, "last_new_trial": -1,
+                          "saturated": False}
+            self.wall_before = 0.0
+            self.vertex_state, self.dead_end_state = [], []
+            self.seeded = []
+        else:
+            a = stored.attrs
+            self.catalog = Catalog.from_stored(t.scene, stored, t.mirror)
+            self.info = {**EMPTY_EXPLORATION, **a.get("explore", {})}
+            self.attrs = {k: a[k] for k in ("identity_disagreements", "spread_violations",
+                                            "last_new_trial", "saturated")}
+            self.wall_before = float(a["wall_seconds"])
+            self.vertex_state, self.dead_end_state = restore_walk(self.walker, stored.explore,
+                                                                  self.info)
+            self.seeded = list(self.info.get("seeded_states", []))
+        self._reached = {int(k) for k in np.flatnonzero(self.catalog.explored)}
+
+    @property
+    def interrupted(self) -> bool:
+        return bool(self.job.signals)
+
+    # --- store ----------------------------------------------------------------------------
+    def _grow_states(self):
+        """One carried state per vertex and dead end, NOT_CARRIED for those the walk added."""
+        w = self.walker
+        self.vertex_state += [NOT_CARRIED] * (len(w.vertices) - len(self.vertex_state))
+        self.dead_end_state += [NOT_CARRIED] * (len(w.dead_ends) - len(self.dead_end_state))
+
+    def commit(self):
+        t = time.perf_counter()
+        w = self.walker
+        self.info.update({"n_vertices": len(w.vertices), "n_edges": len(w.edges),
+                          "n_dead_ends": len(w.dead_ends),
+                          "n_degenerate": len(w.degenerate), "n_failed": len(w.failed),
+                          "vertices_done": w.next_vertex, "traces": w.n_traces,
+                          "closed": w.closed, "seeded_states": self.seeded,
+                          "ms_vertices": w.kind_counts["ms"],
+                          "marginal_vertices": w.kind_counts["marginal"],
+                          "disagreements": self.catalog.explored_disagreements,
+                          "wall_seconds": self.info.get("wall_seconds", 0.0)})
+        self._grow_states()
+        wall = self.wall_before + self.job.seconds()
+        self.job.commit(lambda: self.writer.commit(
+            self.catalog, {**self.attrs, "explore": self.info,
+                           "explore_settings": {"ceiling": self.ceiling}},
+            wall, walk=walk_rows(w, self.vertex_state, self.dead_end_state)))
+        self.client_seconds += time.perf_counter() - t
+
+    def _maybe_commit(self):
+        if self.job.commit_due():
+            self.commit()
+
+    def _report(self, stage, rate=math.nan):
+        w = self.walker
+        self.job.report({"stage": stage, "starting": stage == "start",
+                         "vertices_done": w.next_vertex,
+                         "n_vertices": len(w.vertices), "frontier": len(w.vertices) - w.next_vertex,
+                         "ms_vertices": w.kind_counts["ms"],
+                         "n_states": self.catalog.n_states, "traces": w.n_traces,
+                         "traces_per_second": rate,
+                         "seconds": self.wall_before + self.job.seconds()})
+
+    # --- stages ---------------------------------------------------------------------------
+    def run(self, n_seeds, max_vertices, escape, gamma_star) -> str:
+        """All stages (those not done yet) and the last commit; how the run stopped."""
+        stopped = "done"
+        self._report("start")  # before the seeds' trials: a new machine compiles the engine now
+        self._seed(n_seeds)
+        if not self._timed("walk", self._walk, max_vertices):
+            stopped = "interrupted" if self.interrupted else "max-vertices"
+        if stopped != "interrupted":
+            self._timed("carry", self._carry)
+        if stopped != "interrupted" and escape and not self.interrupted:
+            self._timed("escape", self._escape)
+        if stopped != "interrupted" and gamma_star and not self.interrupted:
+            self._timed("gamma_star", self._gamma_star)
+        if self.interrupted:
+            stopped = "interrupted"
+        self.info["stage"] = stopped
+        self.info["wall_seconds"] = float(self.info.get("wall_seconds", 0.0)) + self.job.seconds()
+        self.commit()
+        return stopped
+
+    def _timed(self, stage, method, *args):
+        """Run one stage; its seconds add up in ``info["stage_seconds"]`` (over resumes)."""
+        t = time.perf_counter()
+        try:
+            return method(*args)
+        finally:
+            seconds = dict(self.info.get("stage_seconds") or {})
+            seconds[stage] = seconds.get(stage, 0.0) + time.perf_counter() - t
+            self.info["stage_seconds"] = seconds
+
+    def _seed(self, n_seeds):
+        """Deposition seeds for a new walk; sampled-only states as seeds of a further walk."""
+        if not self.walker.vertices and not self.walker.dead_ends:
+            vertices, degenerate = default_seeds(self.scene, n_seeds, self.ceiling)
+            for vertex in vertices:
+                self.walker.add_seed(vertex)
+            for positions in degenerate:
+                self.walker.add_degenerate_seed(positions)
+            self.info["seeds"] = len(self.walker.vertices)
+            self.info["degenerate_seeds"] = len(degenerate)
+        for state in self.catalog.sampled_only():
+            if state in self.seeded:
+                continue
+            self.seeded.append(state)
+            vertex = seed_from_packing(self.scene, self.catalog.positions[state], self.ceiling)
+            if vertex is None:  # counted, and the state stays sampled-only (reported)
+                self.info["seed_failures"] = int(self.info.get("seed_failures", 0)) + 1
+            else:
+                self.walker.add_seed(vertex)
+
+    def _walk(self, max_vertices) -> bool:
+        """Process vertices in id order with traces computed ahead on the workers."""
+        from distributed import wait
+
+        w = self.walker
+        t_walk = time.perf_counter()
+        traces_before = w.n_traces
+        ahead: dict = {}
+        in_flight: dict = {}
+        submitted = w.next_vertex
+        limit = 4 * self.job.workers
+        ok = True
+        try:
+            while not w.closed:
+                if self.interrupted:
+                    ok = False
+                    break
+                while len(in_flight) < limit and submitted < len(w.vertices):
+                    jobs, count = [], 0
+                    while submitted < len(w.vertices) and count < self.chunk:
+                        drops = w.pending(submitted)
+                        jobs.append((submitted, w.vertices[submitted], drops))
+                        count += len(drops)
+                        submitted += 1
+                    future = self.job.client.submit(trace_task, self.scene_dict, self.ceiling,
+                                                    jobs, pure=False)
+                    in_flight[future] = [vid for vid, _, _ in jobs]
+                t = time.perf_counter()
+                while w.next_vertex in ahead:
+                    if not w.process(ahead.pop(w.next_vertex), tracer=trace_edge,
+                                     max_vertices=max_vertices):
+                        ok = False
+                        break
+                self.client_seconds += time.perf_counter() - t
+                if not ok or w.closed:
+                    break
+                done, _ = wait(list(in_flight), return_when="FIRST_COMPLETED")
+                for future in done:
+                    in_flight.pop(future)
+                    for vid, traces in future.result():
+                        ahead[vid] = traces
+                elapsed = time.perf_counter() - t_walk
+                self._report("walk", (w.n_traces - traces_before) / elapsed if elapsed > 0 else math.nan)
+                self._maybe_commit()
+        finally:
+            for future in in_flight:
+                future.cancel()
+            self.walk_seconds += time.perf_counter() - t_walk
+        return ok
+
+    def _map(self, task, jobs, *args):
+        """Run chunks of jobs on the workers; yield their results in job order."""
+        futures = [self.job.client.submit(task, self.scene_dict, *args,
+                                          jobs[i:i + PACKING_CHUNK], pure=False)
+                   for i in range(0, len(jobs), PACKING_CHUNK)]
+        try:
+            for future in futures:
+                yield from future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def _carry(self):
+        """Soften every MS or marginal vertex not yet carried, join the catalog in id order;
+        then every degenerate point (a seed or a trace's end where more than 2n constraints
+        close: the soft disks resolve what the hard limit cannot), in the order met."""
+        w = self.walker
+        self._grow_states()
+        start = int(self.info["n_carried"])
+        jobs = [(vid, v.positions, v.active, v.forces) for vid, v in
+                enumerate(w.vertices[start:], start) if v.kind in ("ms", "marginal")]
+        start_dead = int(self.info.get("n_carried_dead_ends", 0))
+        jobs += [(-1 - k, w.dead_ends[k].trace.positions, None, None)
+                 for k in range(start_dead, len(w.dead_ends))
+                 if w.dead_ends[k].status == "degenerate"]
+        for vid, converged, stable, positions, rattlers, eigenvalues, key in \
+                self._map(carry_task, jobs, self.mirror):
+            state = CARRIED_NOT_MS
+            if converged and stable:
+                state, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
+            if vid >= 0:
+                self.vertex_state[vid] = state
+            else:
+                self.dead_end_state[-1 - vid] = state
+            if state >= 0:
+                self._reached.add(state)
+        self.info["n_carried"] = len(w.vertices)
+        self.info["n_carried_dead_ends"] = len(w.dead_ends)
+        self._report("carry")
+        self.commit()
+
+    def _escape(self):
+        """Escape moves from every state not yet escaped from, in state order, new ones too."""
+        while int(self.info.get("escaped", 0)) < self.catalog.n_states and not self.interrupted:
+            first = int(self.info.get("escaped", 0))
+            jobs = [(s, self.catalog.positions[s]) for s in range(first, self.catalog.n_states)]
+            record = self.info.setdefault("escape_explored", [])
+            for state, moves in self._map(escape_task, jobs, self.mirror):
+                for converged, stable, positions, rattlers, eigenvalues, key in moves:
+                    if converged and stable:
+                        hit, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
+                        if hit not in self._reached:
+                            self._reached.add(hit)
+                            record.append(hit)  # the committed record of what escapes reached
+            self.info["escaped"] = first + len(jobs)
+            self._report("escape")
+            self.commit()
+
+    def _gamma_star(self):
+        """gamma* of every state whose gamma* is not computed yet, in state order."""
+        first = int(self.info.get("gamma_star_done", 0))
+        jobs = [(s, self.catalog.positions[s]) for s in range(first, self.catalog.n_states)]
+        for state, value in self._map(gamma_star_task, jobs):
+            self.catalog.gamma_star[state] = value
+        self.info["gamma_star_done"] = self.catalog.n_states
+        self._report("gamma*")
+        self.commit()

@@ -1,0 +1,62 @@
+"""The walk in the store: a walker's vertices, edges and dead ends as the ``explore/`` arrays
+of the schema (:mod:`._schema`), and a walker re-entered from them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mspackings.enumerate.hard import DeadEnd, Edge, Trace, Vertex
+
+from ._schema import ARRAYS, DEAD_END_STATUS, VERTEX_KINDS
+
+__all__ = ["walk_rows", "restore_walk"]
+
+_WALK_ARRAYS = tuple(a.name for a in ARRAYS if a.group == "explore")
+
+
+def walk_rows(walker, vertex_state, dead_end_state) -> dict:
+    """Every ``explore/`` array of the schema, from row 0, as a commit writes it (cast to the
+    schema's dtypes there).
+
+    ``vertex_state`` and ``dead_end_state``: the soft state each vertex and each dead end was
+    carried to, one entry each (``NOT_CARRIED`` where none).
+    """
+    w = walker
+    rows = {"vertex_positions": [v.positions for v in w.vertices],
+            "vertex_active": [v.active for v in w.vertices],
+            "vertex_forces": [v.forces for v in w.vertices],
+            "vertex_kind": [VERTEX_KINDS.index(v.kind) for v in w.vertices],
+            "vertex_energy": [v.energy for v in w.vertices],
+            "vertex_state": vertex_state,
+            "edges": [(e.source, e.dropped, e.target, e.added) for e in w.edges],
+            "edge_length": [e.length for e in w.edges],
+            "dead_ends": [(d.source, d.dropped, DEAD_END_STATUS.index(d.status))
+                          for d in w.dead_ends],
+            "dead_end_positions": [d.trace.positions for d in w.dead_ends],
+            "dead_end_state": dead_end_state}
+    return {name: rows[name] for name in _WALK_ARRAYS}
+
+
+def restore_walk(walker, e: dict, info: dict) -> tuple[list, list]:
+    """Re-enter a committed walk into ``walker``: vertices in id order, then edges and dead
+    ends (``e``: the ``explore/`` arrays cut to the commit; ``info``: the ``explore``
+    attribute). Returns the vertices' and dead ends' carried states."""
+    for k in range(len(e["vertex_kind"])):
+        positions = np.array(e["vertex_positions"][k])
+        forces = np.array(e["vertex_forces"][k])
+        positions.setflags(write=False)
+        forces.setflags(write=False)
+        walker.restore_vertex(Vertex(positions, tuple(int(c) for c in e["vertex_active"][k]),
+                                     forces, VERTEX_KINDS[e["vertex_kind"][k]],
+                                     float(e["vertex_energy"][k])))
+    for (source, dropped, target, added), length in zip(e["edges"], e["edge_length"]):
+        walker.restore_edge(Edge(int(source), int(dropped), int(target), int(added),
+                                 float(length)))
+    for (source, dropped, status), positions in zip(e["dead_ends"], e["dead_end_positions"]):
+        trace = Trace(DEAD_END_STATUS[status], None, None, np.array(positions), math.nan, 0)
+        walker.restore_dead_end(DeadEnd(int(source), int(dropped), trace))
+    walker.next_vertex = int(info["vertices_done"])
+    walker.n_traces = int(info["traces"])
+    return [int(v) for v in e["vertex_state"]], [int(v) for v in e["dead_end_state"]]
