@@ -25,7 +25,10 @@ def test_vibrated_campaign_same_catalog_any_split(tmp_path):
     other = tmp_path / "other.zarr"
     run_campaign(SCENE, other, seed=2, protocol=VIB, workers=1, batch_size=7, max_trials=13,
                  min_trials=0)
-    run_campaign(None, other, workers=1, batch_size=2, max_trials=21, min_trials=0)
+    # a commit after every batch: the first one lands inside the cycle the resume began in,
+    # whose rows before the resume this run only recomputes
+    run_campaign(None, other, workers=1, batch_size=2, max_trials=21, min_trials=0,
+                 commit_interval=0)
     run_campaign(None, other, workers=2, batch_size=5, max_trials=40, min_trials=0)
     assert_same_store(ref, other)
     a, b = open_catalog(ref), open_catalog(other)

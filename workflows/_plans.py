@@ -128,6 +128,11 @@ class ChainPlan(BatchPlan):
         if len(parts) == len(self.groups):
             del self.blocks[part.j0]
             start = max(self.first, part.j0 * self.k)
+            # a resume in the middle of a cycle runs that cycle again from its start: the trials
+            # of it merged before the resume end where their chains' next cycle starts
+            for p in parts.values():
+                for row in np.flatnonzero(p.trial < start):
+                    self.outputs[int(p.trial[row])] = p.result.positions[row]
             self.ready[start] = join_parts(list(parts.values()), start)
 
     def merged(self, batch, count):
