@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_borrowing, jit_inline
 
 EPS = float(np.finfo(np.float64).eps)
 #: QL sweeps allowed per eigenvalue before it is taken as it stands (LAPACK allows 30; a
@@ -43,7 +43,7 @@ def _hypot(a, b):
     return big * math.sqrt(1.0 + small * small)
 
 
-@jit
+@jit_borrowing
 def _tridiagonalize(v, d, e):
     """Householder reduction of the symmetric ``v`` (n, n) in place: on return ``v`` holds the
     orthogonal transformation, ``d`` the diagonal and ``e[1:]`` the subdiagonal (tred2)."""
@@ -120,7 +120,7 @@ def _tridiagonalize(v, d, e):
     e[0] = 0.0
 
 
-@jit
+@jit_borrowing
 def _tridiagonal_ql(v, d, e):
     """Implicit QL iteration on the tridiagonal (``d``, ``e[1:]``), rotations accumulated into
     ``v``; eigenvalues into ``d``, sorted ascending with their columns of ``v`` (tql2)."""
@@ -195,7 +195,7 @@ def _tridiagonal_ql(v, d, e):
                 v[j, k] = p
 
 
-@jit
+@jit_inline
 def symmetric_eigen(a):
     """Eigenvalues (ascending) and orthonormal eigenvectors (columns) of the symmetric ``a``.
 
@@ -217,7 +217,7 @@ def symmetric_eigen(a):
     return d, v
 
 
-@jit
+@jit_inline
 def symmetric_eigenvalues(a):
     """Eigenvalues (ascending) of the symmetric ``a``: :func:`symmetric_eigen`'s first half."""
     return symmetric_eigen(a)[0]

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from ._arrays import copy_into
 from ._boundary import displacement, wall_gaps, wall_normals
 from ._eigen import symmetric_eigen, symmetric_eigenvalues
 from ._forcefield import (EPS, _conservative_forces, _hessian, _mass_weighted_hessian,
@@ -178,7 +179,7 @@ def _offsets(pos, target, p, vec, out):
     return out
 
 
-@jit
+@jit_borrowing
 def _settles(offset, vel, p, time_left, lam, vec, lam0, size, root_stiff, root_free,
              sliding, room, reach):
     """Whether damped dynamics from a point at ``offset`` (:func:`_offsets`) from ``target``
@@ -234,7 +235,7 @@ HEADING_AGREEMENT = 0.1
 HEADING_FLOOR = 1e-9
 
 
-@jit
+@jit_borrowing
 def _heads_to(offset, force, p, lam, vec, lam0):
     """Whether Newton's step from a point at ``offset`` (:func:`_offsets`) from ``target``,
     with conservative forces ``force``, leads to ``target``: in the stiff modes of D at
@@ -373,7 +374,7 @@ def _newton(pos, p, max_iter, minimum_only, geometry, walls, gravity, damping):
                 lam = symmetric_eigenvalues(dmat)
                 if lam[0] < -zero_tolerance(p.g, max(abs(lam[0]), abs(lam[-1]))):
                     return False
-            pos[:, :] = x
+            copy_into(x, pos)
             return True
         fresh = not worst <= NEWTON_REFRESH * NEWTON_REFRESH * before
     return False

@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from ._boundary import displacement, wall_gaps, wall_normals
-from ._jit import jit, jit_borrowing
+from ._jit import jit, jit_borrowing, jit_inline
 from ._model import (pair_energy, pair_force, pair_push, pair_stiffness, pair_stress,
                      pair_touches, wall_energy, wall_force, wall_stiffness)
 
@@ -94,13 +94,15 @@ def _forces(pos, vel, p, fc, ft, floor_y, floor_v, geometry, walls, gravity, dam
 def _conservative_forces(pos, p, fc, geometry, walls, gravity, damping):
     """Forces of springs, walls and gravity into ``fc``; returns max |fc|^2.
 
-    Damping is left out (``damping=False``): it never enters ``fc``.
+    Damping never enters ``fc``: the force kernel's damping terms (of velocities ``pos``, where
+    the scene has damping) land in a scratch array, so that one compiled force kernel serves
+    the integrator and this.
     """
     ft = np.empty_like(fc)
-    return _forces(pos, pos, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, False)
+    return _forces(pos, pos, p, fc, ft, 0.0, 0.0, geometry, walls, gravity, damping)
 
 
-@jit
+@jit_borrowing
 def _potential_energy(pos, p, floor_y, geometry, walls, gravity, damping):
     """Energy of springs, walls and gravity (zero of gravity at y = 0; floor at ``floor_y``)."""
     diam = p.diam
@@ -125,7 +127,7 @@ def _potential_energy(pos, p, floor_y, geometry, walls, gravity, damping):
     return e
 
 
-@jit
+@jit_borrowing
 def _hessian(pos, p, min_force, keep, out, geometry, walls, gravity, damping):
     """Hessian (2n, 2n) of pair and wall energy over contacts whose force exceeds min_force.
 
@@ -183,7 +185,7 @@ def _hessian(pos, p, min_force, keep, out, geometry, walls, gravity, damping):
                     out[2 * i + axis, 2 * i + axis] += kw
 
 
-@jit
+@jit_borrowing
 def _overlaps(pos, p, pairs, wall, geometry, walls, gravity, damping):
     """Geometric overlaps: pairs (n, n) and wall (n, walls) as booleans (walls in the order of
     the boundary's ``walls``)."""
@@ -254,7 +256,7 @@ def zero_tolerance(gamma, lambda_max):
     return max(ZERO_TOLERANCE_GAMMA * gamma, ZERO_TOLERANCE_EPS * EPS * lambda_max)
 
 
-@jit
+@jit_inline
 def _mass_weighted_hessian(pos, p, geometry, walls, gravity, damping):
     """D = M^(-1/2) H M^(-1/2) (2n, 2n) over all overlaps (the network Newton works on)."""
     mass = p.mass

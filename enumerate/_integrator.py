@@ -11,10 +11,11 @@ import math
 
 import numpy as np
 
+from ._arrays import copy_into
 from ._boundary import wall_gaps, wall_normals
 from ._finish import _basin, _heads_to, _newton, _offsets, _same_network, _settles
 from ._forcefield import _conservative_forces, _forces, _overlaps, _potential_energy
-from ._jit import jit, jit_borrowing
+from ._jit import jit, jit_borrowing, jit_inline
 from ._model import wall_force
 from ._start import _sample
 from ._stream import stream_for
@@ -44,7 +45,7 @@ def _kick(vel, ft, inv_m, dt):
         vel[i, 1] += half * ft[i, 1] * inv_m[i]
 
 
-@jit
+@jit_borrowing
 def _mechanical_energy(pos, vel, p, floor_y, geometry, walls, gravity, damping):
     """Potential plus kinetic energy (floor at ``floor_y``)."""
     e = _potential_energy(pos, p, floor_y, geometry, walls, gravity, damping)
@@ -73,7 +74,7 @@ def _advance(pos, vel, fc, ft, inv_m, p, dt, count, stop_force, geometry, walls,
     return count, worst
 
 
-@jit
+@jit_inline
 def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_every, newton_every,
                newton_iter, geometry, walls, gravity, damping):
     """Damped velocity Verlet from (pos, vel) until every conservative force is below p.fmax.
@@ -102,18 +103,24 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_eve
     if worst < fmax * fmax:
         return CONVERGED, 0, worst
     n_walls = len(wall_normals(geometry, p.cell)) if walls else 0
-    # the network now, at the check before, at the last Newton try, and of the point x*
-    now = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
-    before = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
-    tried = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
-    solved = (np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_))
+    # the network (pair and wall overlaps) now, at the check before, at the last Newton try,
+    # and of the point x*: plain arrays, not tuples of them, which compile to far more code
+    now_pairs, now_wall = np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls), dtype=np.bool_)
+    before_pairs, before_wall = np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls),
+                                                                            dtype=np.bool_)
+    tried_pairs, tried_wall = np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls),
+                                                                          dtype=np.bool_)
+    solved_pairs, solved_wall = np.zeros((n, n), dtype=np.bool_), np.zeros((n, n_walls),
+                                                                            dtype=np.bool_)
     target = np.empty((n, 2))
     offset = np.empty(2 * n)  # from target, along its modes
     have_before = have_tried = have_target = False
     saddle = True
+    # x*'s basin (:func:`_basin`)
     m = n * (n - 1) // 2 + n * n_walls
-    basin = (np.empty(2 * n), np.empty((2 * n, 2 * n)), 0.0, np.empty(m), np.empty(m),
-             np.empty(m), np.zeros(m, dtype=np.bool_), 0.0, 0.0)
+    lam, vec, lam0 = np.empty(2 * n), np.empty((2 * n, 2 * n)), 0.0
+    size, root_stiff, root_free = np.empty(m), np.empty(m), np.empty(m)
+    sliding, room, reach = np.zeros(m, dtype=np.bool_), 0.0, 0.0
     last_try = 0
     due = 0  # the first step at which the network may be looked at again
     step = 0
@@ -132,41 +139,41 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_eve
             return CONVERGED, step, worst
         if step >= due and worst < newton_force * newton_force:
             due = step + check_every
-            _overlaps(pos, p, now[0], now[1], geometry, walls, gravity, damping)
-            if have_target and not saddle and _same_network(now[0], now[1], solved[0],
-                                                            solved[1]) and \
-                    _heads_to(_offsets(pos, target, p, basin[1], offset), fc, p, basin[0],
-                              basin[1], basin[2]):
-                if _settles(offset, vel, p, (max_steps - step) * dt, *basin):
-                    pos[:, :] = target
+            _overlaps(pos, p, now_pairs, now_wall, geometry, walls, gravity, damping)
+            if have_target and not saddle and _same_network(now_pairs, now_wall, solved_pairs,
+                                                            solved_wall) and \
+                    _heads_to(_offsets(pos, target, p, vec, offset), fc, p, lam, vec, lam0):
+                if _settles(offset, vel, p, (max_steps - step) * dt, lam, vec, lam0, size,
+                            root_stiff, root_free, sliding, room, reach):
+                    copy_into(target, pos)
                     vel[:, :] = 0.0
                     worst = _conservative_forces(pos, p, fc, geometry, walls, gravity, damping)
                     return CONVERGED, step, worst
-            elif have_before and _same_network(now[0], now[1], before[0], before[1]) and (
-                    not have_tried or step - last_try >= newton_every
-                    or not _same_network(now[0], now[1], tried[0], tried[1])):
+            elif have_before and _same_network(now_pairs, now_wall, before_pairs, before_wall) \
+                    and (not have_tried or step - last_try >= newton_every
+                         or not _same_network(now_pairs, now_wall, tried_pairs, tried_wall)):
                 last_try = step
                 have_tried = True
-                tried[0][:, :] = now[0]
-                tried[1][:, :] = now[1]
+                copy_into(now_pairs, tried_pairs)
+                copy_into(now_wall, tried_wall)
                 trial = pos.copy()
                 if _newton(trial, p, newton_iter, False, geometry, walls, gravity, damping):
-                    target[:, :] = trial
-                    solved[0][:, :] = now[0]
-                    solved[1][:, :] = now[1]
+                    copy_into(trial, target)
+                    copy_into(now_pairs, solved_pairs)
+                    copy_into(now_wall, solved_wall)
                     have_target = True
-                    found = _basin(target, p, geometry, walls, gravity, damping)
-                    saddle = found[0]
-                    basin = found[1:]
-                    if not saddle and _settles(_offsets(pos, target, p, basin[1], offset), vel,
-                                               p, (max_steps - step) * dt, *basin):
-                        pos[:, :] = target
+                    (saddle, lam, vec, lam0, size, root_stiff, root_free, sliding, room,
+                     reach) = _basin(target, p, geometry, walls, gravity, damping)
+                    if not saddle and _settles(_offsets(pos, target, p, vec, offset), vel, p,
+                                               (max_steps - step) * dt, lam, vec, lam0, size,
+                                               root_stiff, root_free, sliding, room, reach):
+                        copy_into(target, pos)
                         vel[:, :] = 0.0
                         worst = _conservative_forces(pos, p, fc, geometry, walls, gravity,
                                                      damping)
                         return CONVERGED, step, worst
-            before[0][:, :] = now[0]
-            before[1][:, :] = now[1]
+            copy_into(now_pairs, before_pairs)
+            copy_into(now_wall, before_wall)
             have_before = True
         if step % ENERGY_CHECK_EVERY == 0:
             e = _mechanical_energy(pos, vel, p, 0.0, geometry, walls, gravity, damping)
@@ -175,7 +182,7 @@ def _integrate(pos, vel, p, dt, max_steps, energy_limit, newton_force, check_eve
     return BUDGET, max_steps, worst
 
 
-@jit
+@jit_inline
 def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_force,
              check_every, newton_every, newton_iter, positions, converged, max_force, steps,
              geometry, walls, gravity, damping):
@@ -205,7 +212,7 @@ def _deposit(seed_words, trials, p, height, max_attempts, dt, max_steps, newton_
         steps[row] = k
         if status == BLOWUP:
             return row
-        positions[row] = pos
+        copy_into(pos, positions[row])
         converged[row] = status == CONVERGED
         max_force[row] = math.sqrt(worst)
     return -1

@@ -11,8 +11,8 @@ from numba import types
 from numba.extending import overload
 
 from ._boundary import displacement, start_x
-from ._jit import jit
-from ._stream import next_double
+from ._jit import jit, jit_inline
+from ._stream import next_double, stream_of
 
 __all__ = ["random_start", "acceptance_rate", "StartError", "trial_rng"]
 
@@ -45,7 +45,7 @@ def _uniform(source):
     return lambda source: source.random()
 
 
-@jit
+@jit_inline
 def _draw(rng, diam, order, lo, hi, geometry, cell, height, pos):
     """One attempt at disks ``order[lo:hi]``, into rows ``lo:hi`` of ``pos``: each placed
     independently, abandoned at the first overlap. Returns the disks placed, negated when the
@@ -71,7 +71,7 @@ def _draw(rng, diam, order, lo, hi, geometry, cell, height, pos):
     return placed
 
 
-@jit
+@jit_inline
 def _draw_block(rng, diam, order, lo, hi, geometry, cell, height, budget, pos):
     """Disks ``order[lo:hi]`` placed by whole-block rejection (:func:`_draw` until an attempt
     succeeds) into rows ``lo:hi`` of ``pos``: uniform over the block's non-overlapping
@@ -84,6 +84,22 @@ def _draw_block(rng, diam, order, lo, hi, geometry, cell, height, budget, pos):
             return placed
         if placed > budget:
             return -1
+
+
+@jit_inline
+def _largest_first(diam):
+    """Indices of ``diam`` from the largest to the smallest, ties in index order: the order of
+    ``np.argsort(-diam, kind="mergesort")`` (a stable sort), by insertion (N is small, and
+    numba's merge sort costs seconds to compile)."""
+    n = diam.shape[0]
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        k = i
+        while k > 0 and diam[order[k - 1]] < diam[i]:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = i
+    return order
 
 
 @jit
@@ -103,7 +119,7 @@ def _sample(rng, diam, geometry, cell, height, max_attempts, out):
     arrive as a compile-time literal: from the batch kernel, or from Python through
     :func:`_samplers`."""
     n = diam.shape[0]
-    order = np.argsort(-diam, kind="mergesort")
+    order = _largest_first(diam)
     pos = np.empty((n, 2))
     half = n // 2
     budget = n * max_attempts
@@ -176,7 +192,7 @@ def trial_rng(seed: int, *key: int) -> np.random.Generator:
 @functools.lru_cache(maxsize=256)
 def _pilot(diam_key: tuple, geometry: int, cell: tuple, height: float) -> tuple[int, int]:
     diam = np.array(diam_key)
-    rng = trial_rng(PILOT_SEED)
+    rng = stream_of(trial_rng(PILOT_SEED))  # the numbers of the Generator, drawn as the batch draws
     accepted = draws = 0
     while draws < PILOT_MAX_DRAWS and accepted < PILOT_TARGET_ACCEPTED:
         accepted += _samplers(geometry)[1](rng, diam, cell, height, PILOT_CHUNK)

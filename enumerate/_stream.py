@@ -25,7 +25,7 @@ from numba.extending import intrinsic
 
 from ._jit import jit, jit_borrowing
 
-__all__ = ["seed_words", "stream_for", "next_double"]
+__all__ = ["seed_words", "stream_for", "stream_of", "next_double"]
 
 _U = np.uint64
 M32 = _U(0xFFFFFFFF)
@@ -59,6 +59,17 @@ def seed_words(seed: int) -> np.ndarray:
         words.append(seed & 0xFFFFFFFF)
         seed >>= 32
     return np.array(words, dtype=np.uint64)
+
+
+def stream_of(generator: np.random.Generator) -> np.ndarray:
+    """The stream that continues ``generator`` (a PCG64 one) where it stands: the numbers of
+    its ``random()``, for a compiled caller."""
+    state = generator.bit_generator.state
+    if state["bit_generator"] != "PCG64":
+        raise ValueError(f"generator must be a PCG64 Generator, got {state['bit_generator']}")
+    s, inc = state["state"]["state"], state["state"]["inc"]
+    low = (1 << 64) - 1
+    return np.array([s >> 64, s & low, inc >> 64, inc & low], dtype=np.uint64)
 
 
 @jit
@@ -141,8 +152,10 @@ def stream_for(seed_words, key, stream):
     # the run entropy is padded with zeros to the pool size when a spawn key follows
     n_pad = max(n_run, POOL_SIZE)
     entropy = np.zeros(n_pad + n_key, dtype=np.uint64)
-    entropy[:n_run] = seed_words
-    entropy[n_pad:] = key_words[:n_key]
+    for i in range(n_run):
+        entropy[i] = seed_words[i]
+    for i in range(n_key):
+        entropy[n_pad + i] = key_words[i]
     pool = np.zeros(POOL_SIZE, dtype=np.uint64)
     hash_const = _INIT_A
     for i in range(POOL_SIZE):

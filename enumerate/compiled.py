@@ -8,7 +8,8 @@ literals (as :func:`mspackings.enumerate.kernels_for`'s closures do):
 ``contact_list(pos, p, min_force, *structure)`` (pairs, their forces, wall contacts, theirs),
 ``hessian(pos, p, min_force, keep, out, *structure)``; with :func:`zero_tolerance` and
 :func:`symmetric_eigen`. They are meant for compiled callers: from Python, use
-:func:`mspackings.enumerate.kernels_for`.
+:func:`mspackings.enumerate.kernels_for`. :func:`jit_inline` compiles a kernel that its one
+compiled caller takes in whole (as the engine's batch takes its trial).
 """
 
 from ._eigen import symmetric_eigen
@@ -16,5 +17,7 @@ from ._forcefield import _conservative_forces as conservative_forces
 from ._forcefield import _contact_list as contact_list
 from ._forcefield import _hessian as hessian
 from ._forcefield import zero_tolerance
+from ._jit import jit_inline
 
-__all__ = ["conservative_forces", "contact_list", "hessian", "symmetric_eigen", "zero_tolerance"]
+__all__ = ["conservative_forces", "contact_list", "hessian", "jit_inline", "symmetric_eigen",
+           "zero_tolerance"]

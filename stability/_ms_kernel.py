@@ -15,14 +15,14 @@ from types import SimpleNamespace
 import numpy as np
 
 from mspackings.enumerate import jit
-from mspackings.enumerate.compiled import (conservative_forces, contact_list, hessian,
+from mspackings.enumerate.compiled import (conservative_forces, contact_list, hessian, jit_inline,
                                            symmetric_eigen, zero_tolerance)
 
 #: Outcomes of :func:`_stability`: MS, and why not (as reasons in :mod:`._analysis`).
 MS, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK = 0, 1, 2, 3, 4
 
 
-@jit
+@jit_inline
 def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
                geometry, walls, gravity, damping):
     """The MS test of docs/model.md for a boundary without trivial zero modes, compiled.
@@ -48,9 +48,10 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
     count = np.zeros(n, dtype=np.int64)
     lam = np.zeros(0)
     for _ in range(n + 1):
-        active = ~rattler
+        active = np.empty(n, dtype=np.bool_)
         m = 0
         for i in range(n):
+            active[i] = not rattler[i]
             m += active[i]
         if m == 0:
             return NO_DISK, worst, pairs, wall, rattler, np.zeros(0)
@@ -101,7 +102,7 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
     return MS, worst, pairs, wall, rattler, lam
 
 
-@jit
+@jit_inline
 def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
                      rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start, pairs,
                      wall_start, wall, geometry, walls, gravity, damping):
@@ -123,12 +124,19 @@ def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_t
             geometry, walls, gravity, damping)
         outcome[b] = code
         max_force[b] = worst
-        rattlers[b] = rattler
-        eigenvalues[b, :lam.shape[0]] = lam
-        pairs[n_pairs:n_pairs + pp.shape[0]] = pp
-        n_pairs += pp.shape[0]
-        wall[n_wall:n_wall + ww.shape[0]] = ww
-        n_wall += ww.shape[0]
+        # element by element: a slice assignment compiles numba's formatted shape error
+        for i in range(rattler.shape[0]):
+            rattlers[b, i] = rattler[i]
+        for k in range(lam.shape[0]):
+            eigenvalues[b, k] = lam[k]
+        for q in range(pp.shape[0]):
+            pairs[n_pairs, 0] = pp[q, 0]
+            pairs[n_pairs, 1] = pp[q, 1]
+            n_pairs += 1
+        for q in range(ww.shape[0]):
+            wall[n_wall, 0] = ww[q, 0]
+            wall[n_wall, 1] = ww[q, 1]
+            n_wall += 1
     pair_start[positions.shape[0]] = n_pairs
     wall_start[positions.shape[0]] = n_wall
     return n_pairs, n_wall

@@ -7,6 +7,7 @@ import bisect
 import numpy as np
 
 from mspackings.enumerate import jit
+from mspackings.enumerate.compiled import jit_inline
 
 __all__ = ["same_spectrum", "SpectrumIndex", "SPECTRUM_TOLERANCE"]
 
@@ -120,7 +121,8 @@ class SpectrumIndex:
             if size not in self._buckets:
                 continue
             rows = np.flatnonzero(lengths == size)
-            lams = np.sort(spectra[rows], axis=1)[:, :size]  # NaN sorts last
+            # NaN sorts last; contiguous, so that every length calls one compiled signature
+            lams = np.ascontiguousarray(np.sort(spectra[rows], axis=1)[:, :size])
             found[rows] = _first_matches(*self._lookup_arrays(size), lams, self.tol)
         return found
 
@@ -179,8 +181,8 @@ def _first_match(keys, ids, spectra, lam, tol):
     for x in lam:
         total += x
     width = _half_width(total, lam.shape[0], tol)
-    lo = np.searchsorted(keys, total - width, side="left")
-    hi = np.searchsorted(keys, total + width, side="right")
+    lo = _bisect(keys, total - width, False)
+    hi = _bisect(keys, total + width, True)
     best = -1
     for row in range(lo, hi):
         if best >= 0 and ids[row] > best:
@@ -188,6 +190,22 @@ def _first_match(keys, ids, spectra, lam, tol):
         if _within(spectra[row], lam, tol):
             best = ids[row]
     return best
+
+
+@jit_inline
+def _bisect(keys, x, right):
+    """``np.searchsorted(keys, x, side="right" if right else "left")`` for sorted ``keys``
+    without NaN (a NaN ``x`` sorts last, as in numpy); numba's searchsorted costs seconds to
+    compile, which the client pays when the first batch arrives."""
+    lo = 0
+    hi = keys.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if (not keys[mid] > x) if right else (not keys[mid] >= x):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @jit

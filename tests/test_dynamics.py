@@ -8,7 +8,7 @@ import pytest
 
 from mspackings.enumerate import (Deposition, Params, Scene, Walls, kernels_for, relax,
                                   run_trials, time_step)
-from mspackings.enumerate import _finish, _forcefield, _integrator
+from mspackings.enumerate import _finish, _forcefield
 from mspackings.enumerate._integrator import BUDGET
 from mspackings.enumerate._kernels import kernels
 
@@ -91,8 +91,8 @@ def test_a_gamma_sweep_compiles_nothing_new():
     scene = Scene(n=3, width=2.65)
     k = kernels(Walls.kernel_key, True, True, True)
     relax(scene, [[0.6, 0.6], [1.9, 0.7], [1.2, 2.0]])
-    impl = {"_integrate": _integrator._integrate, "_newton": _finish._newton,
-            "_forces": _forcefield._forces}
+    # the integrator is compiled inside its caller (jit_inline): its kernel is k.integrate
+    impl = {"_newton": _finish._newton, "_forces": _forcefield._forces}
     impl["integrate"] = k.integrate  # one signature per boundary (other tests add one)
     before = {name: len(f.signatures) for name, f in impl.items()}
     for gamma in (1e-6, 1e-4, 1e-2):

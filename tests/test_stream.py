@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Deposition, Scene, random_start, relax, run_trials, trial_rng
-from mspackings.enumerate._stream import next_double, seed_words, stream_for
+from mspackings.enumerate._stream import next_double, seed_words, stream_for, stream_of
 
 SEEDS = (0, 1, 2009, 2**32 - 1, 2**32, 2**40 + 5, 2**70 + 3, 2**96 - 1, 2**100, 2**130 + 11)
 KEYS = (0, 1, 7, 12345, 2**32 - 1, 2**32 + 7, 2**62 + 1)
@@ -26,6 +26,18 @@ def test_stream_is_numpys_number_for_number(seed):
         stream_for(seed_words(seed), key, stream)
         got = np.array([next_double(stream) for _ in range(64)])
         assert np.array_equal(got, trial_rng(seed, key).random(64)), (seed, key)
+
+
+def test_a_stream_continues_a_generator_where_it_stands():
+    # oracle: the Generator itself, drawn on after the stream is taken (the stream must not
+    # restart it, nor skip its numbers already drawn)
+    rng = trial_rng(2009, 3)
+    rng.random(5)
+    stream = stream_of(rng)
+    got = np.array([next_double(stream) for _ in range(64)])
+    assert np.array_equal(got, rng.random(64))
+    with pytest.raises(ValueError, match="generator must be a PCG64"):
+        stream_of(np.random.Generator(np.random.MT19937(0)))
 
 
 def test_a_different_seed_or_key_gives_a_different_stream():
