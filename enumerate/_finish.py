@@ -284,11 +284,13 @@ def _settles_at(pos, vel, target, p, time_left, geometry, walls, gravity, dampin
     Built from :func:`_basin` (once per point) and :func:`_settles` (cheap, at every check
     of the integrator).
     """
-    basin = _basin(target, p, geometry, walls, gravity, damping)
-    if basin[0]:
-        return False  # a saddle: no basin to settle in
-    offset = _offsets(pos, target, p, basin[2], np.empty(2 * pos.shape[0]))
-    return _settles(offset, vel, p, time_left, *basin[1:])
+    (saddle, lam, vec, lam0, size, root_stiff, root_free, sliding, room,
+     reach) = _basin(target, p, geometry, walls, gravity, damping)
+    if saddle:
+        return False  # no basin to settle in
+    offset = _offsets(pos, target, p, vec, np.empty(2 * pos.shape[0]))
+    return _settles(offset, vel, p, time_left, lam, vec, lam0, size, root_stiff, root_free,
+                    sliding, room, reach)
 
 
 @jit_borrowing

@@ -60,7 +60,7 @@ def _crowded(rng, scene):
     return pos
 
 
-def test_the_registry_knows_the_new_boundary_and_checks_its_width():
+def test_the_registry_knows_the_test_boundary_and_checks_its_width():
     assert BOUNDARIES["periodic-x"] is periodic_x.PeriodicX
     scene = _scene()
     assert scene.cell.walls == ("bottom",) and scene.cell.zero_modes == 1
@@ -136,7 +136,7 @@ def test_a_ring_of_three_disks_on_the_floor_is_ms_with_one_trivial_zero_mode():
     assert analyze(loose, res.positions).reason == "no non-rattler left"
 
 
-def test_trials_on_the_new_boundary_end_in_ms_packings_whose_identity_respects_its_symmetry():
+def test_trials_on_the_test_boundary_end_in_ms_packings_whose_identity_respects_its_symmetry():
     scene = _scene(n=5, width=3.2, gamma=1.85e-3, fmax=1e-13)
     trials = run_trials(scene, 11, range(30))
     assert trials.converged.all()

@@ -1,4 +1,4 @@
-"""Saturation campaigns on Dask with a Zarr catalog (issue: campaigns)."""
+"""Saturation campaigns on Dask with a Zarr catalog."""
 
 import hashlib
 import json

@@ -1,4 +1,4 @@
-"""Behaviour kept across refactors and hosts: campaigns that reproduce stored reference stores.
+"""Behaviour fixed across hosts and code changes: campaigns that reproduce stored reference stores.
 
 Each reference (``data/digest_<name>.npz``, written by ``data/digest_reference.py`` from a store
 of the campaign below) holds a sha256 of the store's *discrete* content, which must match

@@ -1,4 +1,4 @@
-"""Exhaustive enumeration (issue: exploration): the explored catalog against sampling.
+"""Exhaustive enumeration: the explored catalog against sampling.
 
 The oracle is sampling, which shares no code with the walk: a saturated campaign's states (run
 here at N = 3; stored once for N = 4 from ``mspackings campaign STORE``, the README's default

@@ -1,4 +1,4 @@
-"""Contact networks, canonical keys, distances, queries (issue: contact networks)."""
+"""Contact networks, canonical keys, distances, queries."""
 
 import itertools
 import math

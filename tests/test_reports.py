@@ -14,7 +14,7 @@ from mspackings.workflows import open_catalog, run_campaign
 from mspackings.workflows import report as rep
 from mspackings.workflows._batch import run_batch
 from mspackings.workflows._catalog import Catalog
-from mspackings.workflows._campaign import identity_settings, versions
+from mspackings.workflows._provenance import identity_settings, versions
 from mspackings.workflows._store import CatalogStore
 
 from clitools import cli

@@ -1,4 +1,4 @@
-"""Mechanical stability against independent oracles (issue: mechanical stability)."""
+"""Mechanical stability against independent oracles."""
 
 import math
 

@@ -67,7 +67,7 @@ def test_a_commit_writes_the_root_attributes_once_and_last(tmp_path, monkeypatch
     arrays."""
     import zarr.storage._local as local
     from mspackings.workflows._batch import run_batch
-    from mspackings.workflows._campaign import identity_settings, versions
+    from mspackings.workflows._provenance import identity_settings, versions
     from mspackings.workflows._catalog import Catalog
     from mspackings.workflows._store import CatalogStore
 

@@ -6,7 +6,8 @@
 positions and :func:`export_packings` writes a simulated one in that file format. The command line is ``mspackings`` (:mod:`.cli`).
 """
 
-from ._campaign import CampaignResult, identity_settings, run_campaign, versions
+from ._campaign import CampaignResult, run_campaign
+from ._provenance import identity_settings, versions
 from ._catalog import Catalog
 from ._explore import ExploreResult, run_exploration
 from ._experiment import ImportResult, export_packings, import_measured, read_packings

@@ -16,25 +16,22 @@ from mspackings.enumerate import Scene
 
 from ._catalog import Catalog
 from ._plans import PlanArgs
-from ._provenance import identity_settings, versions
 from ._rate import RecentRate
 from ._protocols import protocol_spec
 from ._runner import (DEFAULT_COMMIT_INTERVAL, DEFAULT_CONNECT_TIMEOUT, DEFAULT_WORKERS,
                       Interrupted, Job, RunSettings, check_settings, prepare_job, running)
 from ._store import CatalogStore
-from ._validate import check_int, check_number
+from ._validate import DEFAULT_SATURATION_FACTOR, check_int, check_number
 
-__all__ = ["run_campaign", "CampaignResult", "versions", "identity_settings",
+__all__ = ["run_campaign", "CampaignResult",
            "DEFAULT_BATCH", "DEFAULT_COMMIT_INTERVAL", "DEFAULT_MIN_TRIALS",
            "DEFAULT_MAX_TRIALS", "DEFAULT_SATURATION_FACTOR", "DEFAULT_WORKERS"]
 
-#: Trials per Dask task: 128 N = 7 trials take about 70 ms, long against a task's overhead
-#: (batches of 32 spent a sixth of a 2-worker run on that overhead).
+#: Trials per Dask task: long against a task's overhead (batches of 32 spent a sixth of a
+#: 2-worker N = 7 run on that overhead), short enough to keep every worker busy.
 DEFAULT_BATCH = 512
 DEFAULT_MIN_TRIALS = 100
 DEFAULT_MAX_TRIALS = 10_000_000
-#: The factor of the saturation rule (docs/model.md): trials done >= 10 x the newest state's trial.
-DEFAULT_SATURATION_FACTOR = 10.0
 
 
 @dataclass(frozen=True)

@@ -192,6 +192,6 @@ def cmd_export(args) -> int:
 
 def cmd_bench(args) -> int:
     from mspackings.workflows import bench
-    return bench.main([args.what, "--scene", args.scene]
+    return bench.main([args.what] + ([] if args.scene is None else ["--scene", args.scene])
                       + ([] if args.trials is None else ["--trials", str(args.trials)])
                       + ([] if args.before is None else ["--before", args.before]))

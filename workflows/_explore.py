@@ -33,14 +33,13 @@ import numpy as np
 from mspackings.enumerate import Deposition, Scene
 from mspackings.enumerate.hard import default_ceiling
 
-from ._campaign import DEFAULT_SATURATION_FACTOR
 from ._explore_stages import Exploration
 from ._explore_tasks import DEFAULT_SEEDS, default_seeds
 from ._reader import StoreError
 from ._runner import (DEFAULT_COMMIT_INTERVAL, DEFAULT_CONNECT_TIMEOUT, DEFAULT_WORKERS,
                       RunSettings, Target, check_settings, prepare_job, running)
 from ._schema import FORMAT
-from ._validate import check_int, check_number
+from ._validate import DEFAULT_SATURATION_FACTOR, check_int, check_number
 
 __all__ = ["ExploreResult", "run_exploration", "default_seeds", "DEFAULT_SEEDS", "TRACE_CHUNK"]
 

@@ -9,9 +9,10 @@ import time
 
 import numpy as np
 
-from mspackings.enumerate.hard import Walker, seed_from_packing, trace_edge
+from mspackings.enumerate.hard import Walker, seed_from_packing
 
 from ._catalog import Catalog
+from ._rate import RecentRate
 from ._explore_tasks import carry_task, default_seeds, escape_task, gamma_star_task, trace_task
 from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, NOT_CARRIED
 from ._walk_store import restore_walk, walk_rows
@@ -156,7 +157,7 @@ class Exploration:
 
         w = self.walker
         t_walk = time.perf_counter()
-        traces_before = w.n_traces
+        rate = RecentRate(w.n_traces, t_walk)
         ahead: dict = {}
         in_flight: dict = {}
         submitted = w.next_vertex
@@ -179,8 +180,7 @@ class Exploration:
                     in_flight[future] = [vid for vid, _, _ in jobs]
                 t = time.perf_counter()
                 while w.next_vertex in ahead:
-                    if not w.process(ahead.pop(w.next_vertex), tracer=trace_edge,
-                                     max_vertices=max_vertices):
+                    if not w.process(ahead.pop(w.next_vertex), max_vertices=max_vertices):
                         ok = False
                         break
                 self.client_seconds += time.perf_counter() - t
@@ -191,8 +191,7 @@ class Exploration:
                     in_flight.pop(future)
                     for vid, traces in future.result():
                         ahead[vid] = traces
-                elapsed = time.perf_counter() - t_walk
-                self._report("walk", (w.n_traces - traces_before) / elapsed if elapsed > 0 else math.nan)
+                self._report("walk", rate.update(w.n_traces, time.perf_counter()))
                 self._maybe_commit()
         finally:
             for future in in_flight:

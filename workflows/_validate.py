@@ -21,12 +21,14 @@ from ._reader import StoreError, check_store_path, read_attributes
 from ._schema import RULES_REVISION
 
 __all__ = ["InvalidParameter", "check_int", "check_number", "prepare", "DEFAULT_SCENE",
-           "DEFAULT_SEED"]
+           "DEFAULT_SEED", "DEFAULT_SATURATION_FACTOR"]
 
 #: The embedded default scene of ``mspackings campaign STORE`` (README).
 DEFAULT_SCENE = {"n": 4, "width": 2.65}
 #: The seed of a new store when none is given.
 DEFAULT_SEED = 0
+#: The factor of the saturation rule (docs/model.md): trials done >= 10 x the newest state's trial.
+DEFAULT_SATURATION_FACTOR = 10.0
 
 
 class InvalidParameter(ValueError):

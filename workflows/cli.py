@@ -46,7 +46,7 @@ def _run_options(parser):
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_int, default=None)
     where.add_argument("--scheduler", help="tcp://HOST:PORT or a scheduler file")
-    parser.add_argument("--connect-timeout", type=_float, default=10.0,
+    parser.add_argument("--connect-timeout", type=_float, default=None,
                         help="seconds to wait for --scheduler (default 10)")
     parser.add_argument("--commit-interval", type=_float,
                         help="seconds between commits, at least (default 5)")
@@ -166,9 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks (see mspackings.workflows.bench)")
     b.add_argument("what", choices=BENCHMARKS)
     b.add_argument("--trials", type=_int, default=None)
-    b.add_argument("--scene", choices=["n5", "n7"], default="n7",
+    b.add_argument("--scene", default=None,
                    help="distribution and change: the scene (n5: width 2.65, height 6; n7: the "
-                        "square cell)")
+                        "square cell; default n7); checked by the benchmarks' own parser")
     b.add_argument("--before", default=None,
                    help="change: a folder holding an earlier commit's enumerate/")
     return parser

@@ -84,7 +84,7 @@ class Constraints:
         if len(planes) != len(SIDES):
             raise ValueError(f"boundary: the hard-disk walk needs {len(SIDES) - 1} plane walls "
                              f"({', '.join(SIDES[:-1])}), {scene.boundary!r} has {len(planes) - 1}")
-        offset = np.concatenate([origin - radius if origin else -radius for _, _, origin in planes])
+        offset = np.concatenate([origin - radius for _, _, origin in planes])
         disks = np.arange(n)
         wall_coord = np.concatenate([2 * disks + axis for axis, _, _ in planes])
         wall_sign = np.repeat([sign for _, sign, _ in planes], n)

@@ -5,10 +5,9 @@
 
 Trials 406, 1098 and 2930 of seed 1 (N = 7, width 4.25314), drawn by the start sampler of
 commit 46dadf9: with the deposition time step of then, 1/20 of the shortest contact period,
-their trajectories pass the saddle between a state and its mirror image, and the commit before
-it (whose Newton finish took any balanced point) stopped all three on that saddle. A trial
-number names a start only through the sampler, which has changed since; the positions are what
-the test keeps. Keys: ``positions`` (3, 7, 2), ``trials``, ``seed``, ``n``, ``width``,
+their trajectories pass the saddle between a state and its mirror image, and a Newton finish
+that takes any balanced point (no curvature check) stops all three on that saddle. A trial
+number names a start only through its sampler; the positions are what the test keeps. Keys: ``positions`` (3, 7, 2), ``trials``, ``seed``, ``n``, ``width``,
 ``time_step_fraction`` and ``commit``.
 """
 
