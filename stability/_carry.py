@@ -16,15 +16,17 @@ and relaxed by the damped dynamics, as a trial is.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from mspackings.enumerate import (Relaxed, Scene, minimize, pair_compliance, relax,
                                   symmetric_eigen, wall_compliance)
-from mspackings.enumerate.hard import constraint_labels, constraints
+from mspackings.enumerate.hard import RANK_TOL, constraint_labels, constraints
 
 from ._analysis import _sub, analyze, dynamical_matrix
 
-__all__ = ["soften", "escape_moves", "ESCAPE_MODES", "ESCAPE_AMPLITUDES"]
+__all__ = ["soften", "degenerate_bases", "escape_moves", "ESCAPE_MODES", "ESCAPE_AMPLITUDES"]
 
 #: Softest modes an escape move follows, and the largest disk displacements (sigma_s) it tries.
 ESCAPE_MODES = 6
@@ -101,6 +103,42 @@ def _degenerate_forces(scene, gaps, jac):
     if residual > 1e-8 * np.linalg.norm(grad):
         return None, None
     return active, forces
+
+
+def degenerate_bases(scene: Scene, positions) -> list:
+    """Every basis of a degenerate point: each ``2n`` of its zero gaps with independent gradients,
+    with the forces that balance gravity on them (of any sign, as a vertex's).
+
+    At a point where more than ``2n`` constraints are at zero the hard limit does not say which
+    of them carry the weight; each independent choice is a vertex of its own that coincides with
+    the others, and :func:`soften` carries each to the soft packing it continues.
+
+    Parameters
+    ----------
+    scene : Scene
+    positions : array_like
+        (n, 2) the degenerate point (gaps within ``DEGENERATE_GAP`` of zero count).
+
+    Returns
+    -------
+    list of (list of int, ndarray)
+        (active constraints, their forces) for every basis, in lexicographic order.
+    """
+    pos = np.array(positions, dtype=np.float64)
+    gaps, jac = constraints(scene, pos)
+    n_pairs = scene.n * (scene.n - 1) // 2
+    zero = [int(k) for k in np.flatnonzero(np.abs(gaps) < DEGENERATE_GAP)
+            if k < n_pairs + 3 * scene.n]
+    grad = np.zeros(2 * scene.n)
+    grad[1::2] = scene.masses
+    out = []
+    for subset in itertools.combinations(zero, 2 * scene.n):
+        rows = jac[list(subset)]
+        sv = np.linalg.svd(rows, compute_uv=False)
+        if sv[-1] < RANK_TOL * sv[0]:  # the walk's rank test
+            continue
+        out.append((list(subset), np.linalg.solve(rows.T, grad)))
+    return out
 
 
 def escape_moves(scene: Scene, positions, modes: int = ESCAPE_MODES,

@@ -8,6 +8,8 @@ it.
 
 import numpy as np
 
+from mspackings.graphs import SAME_MICROSTATE, distance
+from mspackings.stability import same_spectrum
 from mspackings.workflows import open_catalog
 
 #: The sampling side of a campaign: its counters, settings and rule records.
@@ -65,3 +67,17 @@ def assert_same_store(path_a, path_b, groups=("states", "trials"), attrs=(), nam
 def assert_same_catalog(path_a, path_b):
     """Two campaign stores hold the same catalog: states, trial log and campaign attributes."""
     assert_same_store(path_a, path_b, attrs=CAMPAIGN_ATTRS)
+
+
+def find_state(scene, cat, positions, rattlers, eigenvalues):
+    """States of a stored catalog that are this packing by the catalog's rule."""
+    st = cat.states
+    lam = eigenvalues[~np.isnan(eigenvalues)]
+    hits = []
+    for s in range(cat.attrs["n_states"]):
+        other = st["eigenvalues"][s]
+        if same_spectrum(lam, other[~np.isnan(other)]) and distance(
+                scene, st["positions"][s], positions, rattlers_a=st["rattlers"][s],
+                rattlers_b=rattlers, mirror=True) < SAME_MICROSTATE:
+            hits.append(s)
+    return hits

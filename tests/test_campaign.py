@@ -22,6 +22,7 @@ from mspackings.stability import same_spectrum
 from mspackings.workflows import FORMAT, StoreError, open_catalog, run_campaign
 from mspackings.workflows._reader import store_lock
 
+import naive
 from clitools import cli
 from stores import assert_same_catalog
 
@@ -346,27 +347,10 @@ def test_states_and_info_commands(reference, env):
 
 
 def _naive_spectral_states(scene, seed, trials):
-    """States by the model's (docs/model.md) spectral rule, written plainly: each MS trial joins the
-    lowest-numbered state whose first spectrum has its length and every eigenvalue within 1e-6."""
     from mspackings.enumerate import Deposition
     from mspackings.workflows._batch import run_batch
     batch = run_batch(scene.to_dict(), Deposition().to_dict(), seed, 0, trials)
-    firsts, out = [], []
-    for row in range(trials):
-        if not batch.converged[row]:
-            out.append(-2)
-            continue
-        if not batch.stable[row]:
-            out.append(-1)
-            continue
-        lam = batch.eigenvalues[row][~np.isnan(batch.eigenvalues[row])]
-        match = [k for k, f in enumerate(firsts)
-                 if f.size == lam.size and np.all(np.abs(f - lam) < 1e-6)]
-        if not match:
-            firsts.append(lam)
-            match = [len(firsts) - 1]
-        out.append(match[0])
-    return np.array(out)
+    return naive.spectral_states(batch.converged, batch.stable, batch.eigenvalues)
 
 
 def test_no_mirror_keeps_mirror_images_apart_and_mirror_on_is_the_spectral_rule(

@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene
-from mspackings.graphs import SAME_MICROSTATE, distance, transition_graph
-from mspackings.stability import analyze, same_spectrum
+from mspackings.graphs import transition_graph
+from mspackings.stability import analyze
 from mspackings.workflows import open_catalog, run_campaign, run_exploration
 from mspackings.workflows._schema import CARRIED_NOT_MS, NOT_CARRIED, VERTEX_KINDS
 
 from clitools import COMMAND, cli
-from stores import assert_same_snapshot, snapshot
+from stores import assert_same_snapshot, find_state, snapshot
 
 DATA = Path(__file__).parent / "data"
 N3 = Scene(n=3, width=2.65)
@@ -44,20 +44,6 @@ def explored_n4(tmp_path_factory, client):
     path = tmp_path_factory.mktemp("n4") / "store"
     result = run_exploration(N4, path, client=client)
     return path, result
-
-
-def find_state(scene, cat, positions, rattlers, eigenvalues):
-    """States of a stored catalog that are this packing by the catalog's rule."""
-    st = cat.states
-    lam = eigenvalues[~np.isnan(eigenvalues)]
-    hits = []
-    for s in range(cat.attrs["n_states"]):
-        other = st["eigenvalues"][s]
-        if same_spectrum(lam, other[~np.isnan(other)]) and distance(
-                scene, st["positions"][s], positions, rattlers_a=st["rattlers"][s],
-                rattlers_b=rattlers, mirror=True) < SAME_MICROSTATE:
-            hits.append(s)
-    return hits
 
 
 def assert_holds_reference(scene, store, name):
@@ -141,11 +127,12 @@ def test_every_stored_state_is_ms_at_the_scene_gamma_with_forces_below_fmax(expl
         assert cat.states["gamma_star"][s] > N4.gamma, s
 
 
-def test_ms_and_marginal_vertices_are_carried_and_every_state_has_a_source(explored_n4):
+def test_every_vertex_below_the_ceiling_is_carried_and_every_state_has_a_source(explored_n4):
     path, _ = explored_n4
     e = open_catalog(path).explore
     kinds = np.array(VERTEX_KINDS)[e["vertex_kind"]]
-    carried = np.isin(kinds, ["ms", "marginal"])
+    carried = kinds != "ceiling"
+    assert np.isin(["ms", "marginal", "unstable"], kinds).all()
     assert (e["vertex_state"][carried] != NOT_CARRIED).all()
     assert (e["vertex_state"][~carried] == NOT_CARRIED).all()
     # MS vertices carry to MS soft states here (N = 4 at gamma = 1.85e-3: none is lost)

@@ -161,7 +161,8 @@ def cmd_explore(args) -> int:
     result = _run_job(args, lambda: run_exploration(
         _scene_options(args), args.store,
         mirror=None if args.no_mirror is None else False,
-        escape=not args.no_escape, gamma_star=not args.no_gamma_star,
+        saddles=not args.no_saddles, escape=not args.no_escape,
+        gamma_star=not args.no_gamma_star,
         progress=_explore_printer(args.quiet, args.verbose),
         **_job_options(args, ("seed", "ceiling", "seeds", "max_vertices", "chunk"))))
     if result.sampled_only:

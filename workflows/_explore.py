@@ -7,13 +7,18 @@ and state numbering included) is the same for any number of workers, chunk size 
    (:class:`mspackings.enumerate.hard.Walker`). Vertices are processed strictly in id order; Dask
    tasks trace the edges of vertices ahead of the one being merged (a trace is a pure function
    of the vertex and the dropped constraint), so parallelism changes only the speed.
-2. *carry*: every MS or marginal vertex, in id order, is relaxed at the scene's gamma
-   (:func:`mspackings.stability.soften`), classified as a trial is, and joined to the catalog
-   by the catalog's identity rule (:meth:`Catalog.add_explored`).
-3. *escape*: every state, in state order, is displaced along its softest modes and relaxed
+2. *carry*: every vertex (but those on the walk's ceiling), in id order, is relaxed at the
+   scene's gamma (:func:`mspackings.stability.soften`), classified as a trial is, and joined
+   to the catalog by the catalog's identity rule (:meth:`Catalog.add_explored`); then every
+   degenerate point.
+3. *saddles*: from every state, in state order, eigenvector following finds the index-1
+   saddles of the soft energy next to it and descends on their far sides
+   (:func:`mspackings.stability.saddles_of`); an MS result outside the catalog is a new state
+   and is searched from in its turn, until the catalog is closed under saddle connections.
+4. *escape*: every state, in state order, is displaced along its softest modes and relaxed
    (:func:`mspackings.stability.escape_moves`); an MS result outside the catalog is a new state
    (one that may exist only for soft disks) and is escaped from in its turn.
-4. *gamma**: the stiffness threshold of every state (:func:`stiffness_threshold`).
+5. *gamma**: the stiffness threshold of every state (:func:`stiffness_threshold`).
 
 States that trials found and exploration did not are seeds of a further walk
 (:func:`mspackings.enumerate.hard.seed_from_packing`): running ``explore`` again after a campaign
@@ -90,7 +95,8 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
                     workers: int = DEFAULT_WORKERS,
                     mirror: bool | None = None, seed: int | None = None,
                     ceiling: float | None = None, seeds: int = DEFAULT_SEEDS,
-                    max_vertices: int = DEFAULT_MAX_VERTICES, escape: bool = True,
+                    max_vertices: int = DEFAULT_MAX_VERTICES, saddles: bool = True,
+                    escape: bool = True,
                     gamma_star: bool = True, chunk: int = TRACE_CHUNK,
                     commit_interval: float = DEFAULT_COMMIT_INTERVAL, progress=None,
                     handle_signals: bool = True, scheduler: str | None = None,
@@ -119,8 +125,8 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
         Deposition seeds of a new walk (:func:`default_seeds`).
     max_vertices : int
         The walk stops, not closed, when a new vertex would exceed this.
-    escape, gamma_star : bool
-        Run the escape and gamma* stages.
+    saddles, escape, gamma_star : bool
+        Run the saddle, escape and gamma* stages.
     chunk : int
         Edge traces per Dask task.
     commit_interval : float
@@ -153,7 +159,7 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
         run = Exploration(job, writer, None if target.attrs is None else writer.read(),
                           walk_ceiling)
         with job.signals:
-            stopped = run.run(seeds, max_vertices, escape, gamma_star)
+            stopped = run.run(seeds, max_vertices, saddles, escape, gamma_star)
         w, catalog = run.walker, run.catalog
         return ExploreResult(
             str(writer.path), stopped, w.closed, len(w.vertices), len(w.edges),

@@ -10,10 +10,12 @@ import time
 import numpy as np
 
 from mspackings.enumerate.hard import Walker, seed_from_packing
+from mspackings.stability import degenerate_bases
 
 from ._catalog import Catalog
+from ._explore_tasks import (carry_task, default_seeds, escape_task, gamma_star_task,
+                             saddle_task, trace_task)
 from ._rate import RecentRate
-from ._explore_tasks import carry_task, default_seeds, escape_task, gamma_star_task, trace_task
 from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, NOT_CARRIED
 from ._walk_store import restore_walk, walk_rows
 
@@ -101,7 +103,7 @@ class Exploration:
                          "seconds": self.wall_before + self.job.seconds()})
 
     # --- stages ---------------------------------------------------------------------------
-    def run(self, n_seeds, max_vertices, escape, gamma_star) -> str:
+    def run(self, n_seeds, max_vertices, saddles, escape, gamma_star) -> str:
         """All stages (those not done yet) and the last commit; how the run stopped."""
         stopped = "done"
         self._report("start")  # before the seeds' trials: a new machine compiles the engine now
@@ -110,6 +112,8 @@ class Exploration:
             stopped = "interrupted" if self.interrupted else "max-vertices"
         if stopped != "interrupted":
             self._timed("carry", self._carry)
+        if stopped != "interrupted" and saddles and not self.interrupted:
+            self._timed("saddles", self._saddles)
         if stopped != "interrupted" and escape and not self.interrupted:
             self._timed("escape", self._escape)
         if stopped != "interrupted" and gamma_star and not self.interrupted:
@@ -212,18 +216,32 @@ class Exploration:
                 future.cancel()
 
     def _carry(self):
-        """Soften every MS or marginal vertex not yet carried, join the catalog in id order;
-        then every degenerate point (a seed or a trace's end where more than 2n constraints
-        close: the soft disks resolve what the hard limit cannot), in the order met."""
+        """Soften every vertex not yet carried, join the catalog in id order; then every
+        degenerate point (a seed or a trace's end where more than 2n constraints close: the soft
+        disks resolve what the hard limit cannot), in the order met.
+
+        Every vertex, not only the minima of the hard limit: at a finite gamma a state may
+        continue a vertex with a negative hard-limit force (one whose contact is about to open,
+        docs/model.md, *Completeness at the scene's gamma*). A ceiling vertex is left out: its
+        balance needs the walk's lid, which the scene does not have. Which vertices to carry is
+        read from their states, not from a counter, so that a store carried under the rule of
+        minima only gets its other vertices carried when it is resumed.
+        """
         w = self.walker
         self._grow_states()
-        start = int(self.info["n_carried"])
-        jobs = [(vid, v.positions, v.active, v.forces) for vid, v in
-                enumerate(w.vertices[start:], start) if v.kind in ("ms", "marginal")]
+        jobs = [(vid, v.positions, v.active, v.forces) for vid, v in enumerate(w.vertices)
+                if v.kind != "ceiling" and self.vertex_state[vid] == NOT_CARRIED]
         start_dead = int(self.info.get("n_carried_dead_ends", 0))
-        jobs += [(-1 - k, w.dead_ends[k].trace.positions, None, None)
-                 for k in range(start_dead, len(w.dead_ends))
-                 if w.dead_ends[k].status == "degenerate"]
+        for k in range(start_dead, len(w.dead_ends)):
+            if w.dead_ends[k].status == "degenerate":
+                positions = w.dead_ends[k].trace.positions
+                jobs.append((-1 - k, positions, None, None))  # the least-squares balance
+                jobs += [(-1 - k, positions, active, forces)
+                         for active, forces in degenerate_bases(self.scene, positions)]
+        # a dead end's state is the first MS state of its jobs; the committed record keeps the
+        # states its other bases were the first to reach
+        record = self.info.setdefault("degenerate_explored", [])
+        met = set()
         for vid, converged, stable, positions, rattlers, eigenvalues, key in \
                 self._map(carry_task, jobs, self.mirror):
             state = CARRIED_NOT_MS
@@ -231,14 +249,41 @@ class Exploration:
                 state, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
             if vid >= 0:
                 self.vertex_state[vid] = state
-            else:
+            elif -1 - vid not in met or self.dead_end_state[-1 - vid] < 0:
+                met.add(-1 - vid)
                 self.dead_end_state[-1 - vid] = state
+            elif state >= 0 and state not in self._reached:
+                record.append(state)
             if state >= 0:
                 self._reached.add(state)
         self.info["n_carried"] = len(w.vertices)
         self.info["n_carried_dead_ends"] = len(w.dead_ends)
         self._report("carry")
         self.commit()
+
+    def _saddles(self):
+        """The saddles next to every state not yet searched from, in state order, new ones
+        too: the catalog closed under saddle connections (:func:`saddles_of`)."""
+        while int(self.info.get("saddle_searched", 0)) < self.catalog.n_states \
+                and not self.interrupted:
+            first = int(self.info.get("saddle_searched", 0))
+            jobs = [(s, self.catalog.positions[s]) for s in range(first, self.catalog.n_states)]
+            record = self.info.setdefault("saddle_explored", [])
+            n_saddles = int(self.info.get("n_saddles", 0))
+            for state, saddles in self._map(saddle_task, jobs, self.mirror):
+                n_saddles += len(saddles)
+                for _, sides in saddles:
+                    for converged, stable, positions, rattlers, eigenvalues, key in sides:
+                        if converged and stable:
+                            hit, _ = self.catalog.add_explored(positions, rattlers, eigenvalues,
+                                                               key)
+                            if hit not in self._reached:
+                                self._reached.add(hit)
+                                record.append(hit)  # the committed record of what it reached
+            self.info["saddle_searched"] = first + len(jobs)
+            self.info["n_saddles"] = n_saddles
+            self._report("saddles")
+            self.commit()
 
     def _escape(self):
         """Escape moves from every state not yet escaped from, in state order, new ones too."""

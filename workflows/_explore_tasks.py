@@ -7,12 +7,12 @@ import numpy as np
 
 from mspackings.enumerate import Scene
 from mspackings.enumerate.hard import deposit_hard, trace_edge, vertex_from_positions
-from mspackings.stability import escape_moves, soften, stiffness_threshold
+from mspackings.stability import escape_moves, saddles_of, soften, stiffness_threshold
 
 from ._batch import classify_packing
 
-__all__ = ["default_seeds", "DEFAULT_SEEDS", "trace_task", "carry_task", "escape_task",
-           "gamma_star_task"]
+__all__ = ["default_seeds", "DEFAULT_SEEDS", "trace_task", "carry_task", "saddle_task",
+           "escape_task", "gamma_star_task"]
 
 #: Deposition seeds of a new walk (drop orders, see :func:`default_seeds`).
 DEFAULT_SEEDS = 4
@@ -73,6 +73,16 @@ def carry_task(scene: dict, mirror: bool, jobs) -> list:
         relaxed = soften(scene_obj, positions, active, forces)
         out.append((vid, relaxed.converged, *_classified(scene_obj, relaxed, mirror)))
     return out
+
+
+def saddle_task(scene: dict, mirror: bool, jobs) -> list:
+    """[(state, [(saddle energy, [(converged, stable, positions, rattlers, eigenvalues, key)
+    of each side])])] for jobs [(state, positions)]."""
+    scene_obj = Scene.from_dict(scene)
+    return [(state, [(s.energy, [(r.converged, *_classified(scene_obj, r, mirror))
+                                 for r in s.sides])
+                     for s in saddles_of(scene_obj, positions)])
+            for state, positions in jobs]
 
 
 def escape_task(scene: dict, mirror: bool, jobs) -> list:

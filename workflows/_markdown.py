@@ -13,7 +13,15 @@ def completeness_lines(c) -> list:
              f"constraints closing at once) is not walked on, only carried to the soft scene, and a "
              f"failed trace leaves its edge unknown, so closure is complete only up to those",
              f"- states: {c['states']}; explored {c['explored']}, sampled {c['sampled']}, "
-             f"explored only {c['explored_only']}"]
+             f"explored only {c['explored_only']}",
+             "- saddle search " + ("closed (every state searched from)" if c["saddle_closed"]
+                                   else "NOT closed") + f": {c['saddles']} index-1 saddles",
+             "- states reached, by source: " + ", ".join(
+                 f"{name.replace('_', ' ')} {count}" for name, count in c["sources"].items()),
+             "- the completeness claim rests on the walk's closure, the carry of every vertex and "
+             "the saddle search's closure; the escape moves are a heuristic beside them: "
+             + (f"**{len(c['escape_only'])} states only they found** ({c['escape_only'][:20]})"
+                if c["escape_only"] else "they found no state the others missed")]
     if c["trials"]:
         lines.append(f"- each state never sampled has probability below "
                      f"{c['never_sampled_probability_below_95']:.3g} at 95 % ({c['trials']} trials)")

@@ -176,7 +176,8 @@ def _committed_exploration(e: dict, explore: dict, gamma_star, n_states: int):
                        ("dead_end_state", e.get("n_carried_dead_ends", 0))):
         reached = explore[name][:rows]
         explored[reached[(reached >= 0) & (reached < n_states)]] = True
-    escaped = [k for k in e.get("escape_explored", []) if k < n_states]
+    escaped = [k for stage in ("escape", "saddle", "degenerate")
+               for k in e.get(f"{stage}_explored", []) if k < n_states]
     explored[escaped] = True
     gamma_star = np.array(gamma_star, dtype=np.float64)
     gamma_star[int(e.get("gamma_star_done", 0)):] = np.nan

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ._estimators import chao1, coverage, fit_exponential, good_turing_unseen, wilson_interval
+from ._schema import VERTEX_KINDS
 from ._store import open_catalog
 
 #: Checkpoints at most on the curves of the unseen probability.
@@ -103,6 +104,45 @@ def _upper_95(trials: int) -> float:
     return -math.expm1(math.log(0.05) / trials) if trials > 0 else math.nan
 
 
+def sources(cat) -> dict:
+    """Which stage of exploration reached each state (a :class:`StoredCatalog`).
+
+    Returns
+    -------
+    dict
+        Lists of state numbers: ``ms_vertices``, ``marginal_vertices``, ``unstable_vertices``
+        and ``degenerate_points`` (every state a carried point of that kind reached),
+        ``saddles`` and ``escape`` (the states each of those stages was the first to reach),
+        ``sampling`` (the states trials met); and ``unstable_vertices_only`` (reached by an
+        unstable vertex and no MS or marginal one) and ``escape_only`` (found by the escape
+        moves, a heuristic, and by no stage that the completeness claim rests on).
+    """
+    e, arrays, n_states = cat.attrs["explore"], cat.explore, int(cat.attrs["n_states"])
+    out = {}
+    if arrays:
+        carried = int(e.get("n_carried", 0))
+        state = np.asarray(arrays["vertex_state"][:carried])
+        kind = np.asarray(arrays["vertex_kind"][:carried])
+        for k, name in enumerate(VERTEX_KINDS[:3]):
+            reached = state[(kind == k) & (state >= 0) & (state < n_states)]
+            out[f"{name}_vertices"] = sorted(set(reached.tolist()))
+        dead = np.asarray(arrays["dead_end_state"][:int(e.get("n_carried_dead_ends", 0))])
+        out["degenerate_points"] = sorted(set(dead[(dead >= 0) & (dead < n_states)].tolist())
+                                          | {k for k in e.get("degenerate_explored", [])
+                                             if k < n_states})
+    else:
+        for name in ("ms_vertices", "marginal_vertices", "unstable_vertices", "degenerate_points"):
+            out[name] = []
+    for stage in ("saddle", "escape"):
+        out[f"{stage}s" if stage == "saddle" else stage] = sorted(
+            k for k in e.get(f"{stage}_explored", []) if k < n_states)
+    out["sampling"] = np.flatnonzero(cat.states["count"] > 0).tolist()
+    minima = set(out["ms_vertices"]) | set(out["marginal_vertices"])
+    out["unstable_vertices_only"] = sorted(set(out["unstable_vertices"]) - minima)
+    out["escape_only"] = out["escape"]
+    return out
+
+
 def completeness(cat) -> dict:
     """The completeness statement of an explored catalog (a :class:`StoredCatalog`).
 
@@ -129,6 +169,7 @@ def completeness(cat) -> dict:
     sampled_only = np.flatnonzero(origin == 2).tolist()
     trials_outside = int(st["count"][sampled_only].sum()) if sampled_only else 0
     bound = _upper_95(trials)
+    found = sources(cat)
     return {
         "walk_closed": bool(e.get("closed")), "vertices": int(e["n_vertices"]),
         "edges": int(e["n_edges"]), "ms_vertices": int(e.get("ms_vertices", 0)),
@@ -142,6 +183,11 @@ def completeness(cat) -> dict:
         "trials_outside_explored": trials_outside,
         "never_sampled_probability_below_95": bound,
         "missing_mass_below_95": bound if trials and not sampled_only else math.nan,
+        "saddle_closed": int(e.get("saddle_searched", 0)) == int(cat.attrs["n_states"]),
+        "saddles": int(e.get("n_saddles", 0)),
+        "sources": {k: len(v) for k, v in found.items() if not k.endswith("_only")},
+        "escape_only": found["escape_only"],
+        "unstable_vertices_only": found["unstable_vertices_only"],
     }
 
 

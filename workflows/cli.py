@@ -108,6 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--ceiling", type=_float, help="artificial ceiling (default: all diameters + 1)")
     e.add_argument("--seeds", type=_int, help="deposition seeds of a new walk (default 4)")
     e.add_argument("--max-vertices", type=_int, help="default 10,000,000")
+    e.add_argument("--no-saddles", action="store_true",
+                   help="skip the saddle search (the catalog is then not closed under it)")
     e.add_argument("--no-escape", action="store_true", help="skip the escape moves")
     e.add_argument("--no-gamma-star", action="store_true", help="skip gamma* of the states")
     e.add_argument("--chunk", type=_int, help="edge traces per Dask task (default 512)")

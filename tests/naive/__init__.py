@@ -251,3 +251,25 @@ def away_from_edges(rng, diam, width, edge, top, margin, overlaps):
         if np.abs(r - s)[iu].min() > margin and np.abs(h).min() > margin and \
                 (r < s)[iu].sum() >= overlaps:
             return pos
+
+
+def spectral_states(converged, stable, eigenvalues, tol=1e-6):
+    """States by the model's (docs/model.md) spectral rule, written plainly: each MS trial joins
+    the lowest-numbered state whose first spectrum has its length and every eigenvalue within
+    ``tol``; -2 for an unconverged trial, -1 for one not MS. ``eigenvalues`` NaN-padded rows."""
+    firsts, out = [], []
+    for row in range(len(converged)):
+        if not converged[row]:
+            out.append(-2)
+            continue
+        if not stable[row]:
+            out.append(-1)
+            continue
+        lam = eigenvalues[row][~np.isnan(eigenvalues[row])]
+        match = [k for k, f in enumerate(firsts)
+                 if f.size == lam.size and np.all(np.abs(f - lam) < tol)]
+        if not match:
+            firsts.append(lam)
+            match = [len(firsts) - 1]
+        out.append(match[0])
+    return np.array(out)
