@@ -21,7 +21,8 @@ def _follow(start, direction, p, trust, max_iter, force, negative_tol, geometry,
     """Eigenvector following from ``start`` (a point just off a minimum) with ``direction``
     the mode followed first; see :func:`._saddles.follow_mode` for the step.
 
-    Returns (outcome, point (n, 2), iterations): SADDLE when every force is below ``force``
+    Returns (outcome, point (n, 2), iterations): SADDLE when every disk's net force is below
+    ``force`` in magnitude
     and exactly one eigenvalue of the Hessian is below ``-negative_tol`` times the largest
     magnitude, OTHER_INDEX when the forces vanish at another index, else NO_CONVERGENCE.
     """
@@ -58,11 +59,17 @@ def _follow(start, direction, p, trust, max_iter, force, negative_tol, geometry,
             if abs(overlap) > best:
                 best = abs(overlap)
                 t = i
+        sign = 0.0
+        for a in range(m):
+            sign += vec[a, t] * followed[a]
+        sign = 1.0 if sign >= 0.0 else -1.0
         for i in range(m):
             root = math.sqrt(0.25 * lam[i] * lam[i] + f[i] * f[i])
             if i == t:
+                # no gradient along a stiff mode (the start, exactly at the minimum): a full
+                # step the way the mode has been followed
                 up = root - 0.5 * lam[i]
-                h[i] = f[i] / up if up > 0.0 else trust
+                h[i] = f[i] / up if up > 0.0 else sign * trust
             else:
                 down = root + 0.5 * lam[i]
                 h[i] = -f[i] / down if down > 0.0 else 0.0
@@ -75,10 +82,6 @@ def _follow(start, direction, p, trust, max_iter, force, negative_tol, geometry,
             size += s * s
         size = math.sqrt(size)
         cut = trust / size if size > trust else 1.0
-        sign = 0.0
-        for a in range(m):
-            sign += vec[a, t] * followed[a]
-        sign = 1.0 if sign >= 0.0 else -1.0
         for a in range(m):
             followed[a] = sign * vec[a, t]
             x[a // 2, a % 2] += cut * step[a]

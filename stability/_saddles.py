@@ -1,11 +1,11 @@
 """Index-1 saddles of the soft energy next to a state, and the minima on their two sides.
 
 From a state (a minimum of the soft energy U at the scene's gamma) eigenvector following climbs
-along each stiff mode of the Hessian, both ways, to the first index-1 saddle on that side
+along each stiff mode of the Hessian, both ways, to an index-1 saddle when the search converges
 (docs/model.md, *Completeness at the scene's gamma*); each saddle found is left along its one
 unstable mode, both ways, by damped dynamics, to the minima it joins. A state that no hard-disk
-vertex continues (its gamma -> 0 limit is not a minimum of the hard limit) is still joined by a
-saddle to the states around it, so closing the catalog under this search reaches it.
+vertex continues is still joined by saddles to the states around it, so closing the catalog
+under this search reaches it if some search from some state finds one of those saddles.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import Deposition, Scene, kernels_for, relax
+from mspackings.enumerate import Deposition, Scene, kernels_for, relax, symmetric_eigen
 
 from ._saddle_kernel import SADDLE, saddle_kernels_for
 
@@ -71,7 +71,8 @@ def follow_mode(scene: Scene, positions, direction, *, trust: float = SADDLE_TRU
     The start is ``positions`` moved by ``SADDLE_START`` along ``direction``. Each iteration
     takes the eigenpairs (lambda_i, v_i) of the Hessian over every overlap and the gradient's
     components F_i = v_i . grad U, follows the mode t that overlaps most with the mode followed
-    so far, and steps (Baker's partitioned rational-function step) uphill along it,
+    so far, and steps (the per-mode eigenvector-following step of Cerjan and Miller, as
+    Wales's OPTIM takes it) uphill along it,
     ``h_t = F_t / (sqrt(lambda_t^2 / 4 + F_t^2) - lambda_t / 2)``, and downhill along every
     other, ``h_i = -F_i / (sqrt(lambda_i^2 / 4 + F_i^2) + lambda_i / 2)`` (the Newton step
     near a critical point, bounded where lambda_i is small or negative), the whole step cut to
@@ -127,8 +128,10 @@ def saddles_of(scene: Scene, positions, protocol: Deposition | None = None) -> l
     n = scene.n
     k, p = kernels_for(scene), scene.params
     x0 = np.asarray(positions, dtype=float)
+    # the package's own eigensolver, so that the modes tried, their order and signs (and so the
+    # catalog's state numbers) are the same on every host
     _, hess = _gradient_and_hessian(k, p, n, x0.ravel())
-    lam, vec = np.linalg.eigh(hess)
+    lam, vec = symmetric_eigen(hess)
     zero = NEGATIVE_TOL * np.abs(lam).max()
     found: list[np.ndarray] = []
     out = []
@@ -139,7 +142,7 @@ def saddles_of(scene: Scene, positions, protocol: Deposition | None = None) -> l
                 continue
             found.append(saddle)
             _, h = _gradient_and_hessian(k, p, n, saddle.ravel())
-            unstable = np.linalg.eigh(h)[1][:, 0].reshape(n, 2)
+            unstable = symmetric_eigen(h)[1][:, 0].reshape(n, 2)
             sides = tuple(relax(scene, saddle + s * DESCENT_PUSH * unstable, protocol)
                           for s in (1.0, -1.0))
             out.append(Saddle(saddle, float(k.potential_energy(saddle, p)), sides))

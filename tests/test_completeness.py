@@ -55,8 +55,9 @@ def test_n5_every_vertex_of_the_walk_relaxes_into_the_catalog(explored_n5):
     assert_every_vertex_relaxes_into_the_catalog(*explored_n5)
 
 
-def test_n5_the_catalog_is_closed_under_the_saddle_search(explored_n5):
-    # every state was searched from, and what every search found is in the catalog
+def test_n5_the_stored_saddle_closure_is_the_search_run_again(explored_n5):
+    # bookkeeping, not completeness: every state was searched from, and what the search finds
+    # from each (run again here, outside the Dask stage and its merges) is in the catalog
     scene, cat = explored_n5
     info = cat.attrs["explore"]
     assert info["saddle_searched"] == cat.attrs["n_states"]
@@ -73,9 +74,10 @@ def test_n5_the_catalog_is_closed_under_the_saddle_search(explored_n5):
 def test_every_basis_of_a_degenerate_point_balances_gravity():
     # three equal disks side by side fill a width of three diameters exactly: two pair
     # contacts, both walls and three floor contacts, seven zero gaps for six coordinates. The
-    # bases are the 6-subsets with independent gradients (written out from the definitions);
-    # leaving out a floor contact or a pair contact keeps rank 6, leaving out a wall does not
-    # (the row of disks could then slide), so the oracle's count is made, not assumed
+    # pair and wall rows are along x, the floor rows along y: leaving out a floor contact
+    # drops the rank to 5, leaving out a pair or a wall keeps it at 6 (the other five x rows
+    # still fix the row of disks), so the bases are the four 6-subsets without a floor
+    # contact left out; the oracle counts them from the rows written out from the definitions
     scene = Scene(n=3, width=3.0, ratio=1.0)
     positions = np.array([[0.5, 0.5], [1.5, 0.5], [2.5, 0.5]])
     gaps = hard_gaps(scene, positions, ceiling=10.0)
@@ -85,6 +87,7 @@ def test_every_basis_of_a_degenerate_point_balances_gravity():
     independent = [[k for k in zero if k != out] for out in zero
                    if np.linalg.matrix_rank(jac[[k for k in zero if k != out]]) == 6]
     bases = degenerate_bases(scene, positions)
+    assert len(independent) == 4
     assert [sorted(active) for active, _ in bases] == sorted(independent)
     for active, forces in bases:
         np.testing.assert_allclose(jac[active].T @ forces, hard_grad_energy(scene), atol=1e-12)

@@ -1,6 +1,6 @@
 """The stages of one exploration run (:func:`._explore.run_exploration`): seeds, the walk, the
-carry to the soft scene, the escape moves and gamma*, each merged on the client in a fixed
-order and committed through the runner's job (:mod:`._runner`)."""
+carry to the soft scene, the saddle search, the escape moves and gamma*, each merged on the
+client in a fixed order and committed through the runner's job (:mod:`._runner`)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from ._walk_store import restore_walk, walk_rows
 
 __all__ = ["Exploration", "PACKING_CHUNK"]
 
-#: Packings per Dask task of the carry, escape and gamma* stages.
+#: Packings per Dask task of the carry, saddle, escape and gamma* stages.
 PACKING_CHUNK = 16
 
 
@@ -223,14 +223,17 @@ class Exploration:
         Every vertex, not only the minima of the hard limit: at a finite gamma a state may
         continue a vertex with a negative hard-limit force (one whose contact is about to open,
         docs/model.md, *Completeness at the scene's gamma*). A ceiling vertex is left out: its
-        balance needs the walk's lid, which the scene does not have. Which vertices to carry is
-        read from their states, not from a counter, so that a store carried under the rule of
-        minima only gets its other vertices carried when it is resumed.
+        balance needs the walk's lid, which the scene does not have. A vertex is carried when
+        no committed carry reached it (beyond ``n_carried``: a kill between a commit's columns
+        and its attributes leaves the columns ahead) or its state says it was never carried (a
+        store whose carry took the minima only).
         """
         w = self.walker
         self._grow_states()
+        committed = int(self.info["n_carried"])
         jobs = [(vid, v.positions, v.active, v.forces) for vid, v in enumerate(w.vertices)
-                if v.kind != "ceiling" and self.vertex_state[vid] == NOT_CARRIED]
+                if v.kind != "ceiling"
+                and (vid >= committed or self.vertex_state[vid] == NOT_CARRIED)]
         start_dead = int(self.info.get("n_carried_dead_ends", 0))
         for k in range(start_dead, len(w.dead_ends)):
             if w.dead_ends[k].status == "degenerate":
@@ -241,7 +244,6 @@ class Exploration:
         # a dead end's state is the first MS state of its jobs; the committed record keeps the
         # states its other bases were the first to reach
         record = self.info.setdefault("degenerate_explored", [])
-        met = set()
         for vid, converged, stable, positions, rattlers, eigenvalues, key in \
                 self._map(carry_task, jobs, self.mirror):
             state = CARRIED_NOT_MS
@@ -249,8 +251,7 @@ class Exploration:
                 state, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
             if vid >= 0:
                 self.vertex_state[vid] = state
-            elif -1 - vid not in met or self.dead_end_state[-1 - vid] < 0:
-                met.add(-1 - vid)
+            elif self.dead_end_state[-1 - vid] < 0:
                 self.dead_end_state[-1 - vid] = state
             elif state >= 0 and state not in self._reached:
                 record.append(state)
@@ -280,8 +281,12 @@ class Exploration:
                             if hit not in self._reached:
                                 self._reached.add(hit)
                                 record.append(hit)  # the committed record of what it reached
-            self.info["saddle_searched"] = first + len(jobs)
-            self.info["n_saddles"] = n_saddles
+                # states are merged in order, so what is committed is a prefix of the search
+                self.info["saddle_searched"] = state + 1
+                self.info["n_saddles"] = n_saddles
+                if self.interrupted:
+                    break
+                self._maybe_commit()
             self._report("saddles")
             self.commit()
 

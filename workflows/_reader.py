@@ -168,7 +168,8 @@ def _committed_exploration(e: dict, explore: dict, gamma_star, n_states: int):
 
     A commit rewrites those columns whole before its attributes; after a kill between the two
     they may hold the next commit's values. A state is explored when a committed, carried vertex
-    or degenerate point reached it, or the committed escape record names it; gamma* counts for
+    or degenerate point reached it, or a committed record of the saddle, escape or degenerate
+    stages names it; gamma* counts for
     the states below the committed ``gamma_star_done``.
     """
     explored = np.zeros(n_states, dtype=bool)

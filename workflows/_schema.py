@@ -35,7 +35,8 @@ RULES_REVISION = 2
 VERTEX_KINDS = ("ms", "marginal", "unstable", "ceiling")
 #: Dead-end statuses as stored in the third column of ``explore/dead_ends``.
 DEAD_END_STATUS = ("degenerate", "failed")
-#: ``explore/vertex_state`` of a vertex not carried to the soft scene (or not MS/marginal).
+#: ``explore/vertex_state`` of a vertex not carried to the soft scene (a ceiling vertex, or not
+#: yet).
 NOT_CARRIED = -1
 #: ``explore/vertex_state`` of a carried vertex whose soft packing is not MS.
 CARRIED_NOT_MS = -2
@@ -146,8 +147,8 @@ ARRAYS = (
     Array("explore", "vertex_energy", "float64", ("V",), _NAN, "rows", 3,
           "its energy, sum m_i y_i"),
     Array("explore", "vertex_state", "int32", ("V",), -9, "column", 3,
-          f"the soft state a vertex was carried to; {NOT_CARRIED} not carried (not MS or "
-          f"marginal), {CARRIED_NOT_MS} its soft packing is not MS"),
+          f"the soft state a vertex was carried to; {NOT_CARRIED} not carried (a ceiling vertex, "
+          f"or not yet), {CARRIED_NOT_MS} its soft packing is not MS"),
     Array("explore", "edges", "int32", ("E", 4), -9, "rows", 3,
           "(source, dropped constraint, target, added constraint), each edge once"),
     Array("explore", "edge_length", "float64", ("E",), _NAN, "rows", 3, "its length"),

@@ -110,9 +110,11 @@ def sources(cat) -> dict:
     Returns
     -------
     dict
-        Lists of state numbers: ``ms_vertices``, ``marginal_vertices``, ``unstable_vertices``
-        and ``degenerate_points`` (every state a carried point of that kind reached),
-        ``saddles`` and ``escape`` (the states each of those stages was the first to reach),
+        Lists of state numbers: ``ms_vertices``, ``marginal_vertices`` and
+        ``unstable_vertices`` (every state a carried vertex of that kind reached),
+        ``degenerate_points`` (the states degenerate points reached: the first of each point's
+        bases to reach one, and those its other bases were the first to reach), ``saddles``
+        and ``escape`` (the states each of those stages was the first to reach),
         ``sampling`` (the states trials met); and ``unstable_vertices_only`` (reached by an
         unstable vertex and no MS or marginal one) and ``escape_only`` (found by the escape
         moves, a heuristic, and by no stage that the completeness claim rests on).
