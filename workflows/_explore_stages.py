@@ -220,9 +220,9 @@ class Exploration:
         degenerate point (a seed or a trace's end where more than 2n constraints close: the soft
         disks resolve what the hard limit cannot), in the order met.
 
-        Every vertex, not only the minima of the hard limit: at a finite gamma a state may
-        continue a vertex with a negative hard-limit force (one whose contact is about to open,
-        docs/model.md, *Completeness at the scene's gamma*). A ceiling vertex is left out: its
+        Every vertex, not only the minima of the hard limit: at a finite gamma a state may lie
+        next to a vertex whose balance needs a negative force, and the carry of that vertex can
+        land on it (docs/model.md, *Completeness at the scene's gamma*). A ceiling vertex is left out: its
         balance needs the walk's lid, which the scene does not have. A vertex is carried when
         no committed carry reached it (beyond ``n_carried``: a kill between a commit's columns
         and its attributes leaves the columns ahead) or its state says it was never carried (a
