@@ -80,8 +80,9 @@ def test_every_saddle_is_balanced_with_one_unstable_mode_by_finite_differences(s
             continue
         checked += 1
         # central differences of the independent energy at h = 1e-6: truncation h^2 U''' / 6
-        # (U''' of a contact about 1 / sigma^3 = 1) and round-off eps U / h (U about 0.02)
-        # each below 1e-12, far under the smallest force a contact carries (about 1e-4)
+        # (U''' of a contact about 1 / sigma^3 = 1) about 2e-13 and round-off eps U / h (U about
+        # 0.02) about 4e-12; the saddle's own forces are below SADDLE_FORCE = 1e-10, so the
+        # bound 1e-9 is ten times what may differ, and far under any contact force (1e-4)
         fd = naive.fd_forces(s.positions, d, m, N7.width, N7.gamma, h=1e-6)
         assert np.abs(fd).max() < 1e-9
         lam = np.linalg.eigvalsh(hessian(N7, s.positions, contact_force=0.0))
