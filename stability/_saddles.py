@@ -16,6 +16,7 @@ import numpy as np
 
 from mspackings.enumerate import Deposition, Scene, kernels_for, relax, symmetric_eigen
 
+from ._analysis import hessian
 from ._saddle_kernel import SADDLE, saddle_kernels_for
 
 __all__ = ["Saddle", "saddles_of", "follow_mode", "SADDLE_TRUST", "SADDLE_ITER", "SADDLE_FORCE"]
@@ -53,15 +54,6 @@ class Saddle:
     positions: np.ndarray
     energy: float
     sides: tuple
-
-
-def _gradient_and_hessian(k, p, n, x):
-    pos = x.reshape(n, 2)
-    fc = np.empty((n, 2))
-    k.conservative_forces(pos, p, fc)
-    hess = np.empty((2 * n, 2 * n))
-    k.hessian(pos, p, 0.0, np.ones(n, dtype=bool), hess)  # every overlap, as U's curvature
-    return -fc.ravel(), hess
 
 
 def follow_mode(scene: Scene, positions, direction, *, trust: float = SADDLE_TRUST,
@@ -128,10 +120,10 @@ def saddles_of(scene: Scene, positions, protocol: Deposition | None = None) -> l
     n = scene.n
     k, p = kernels_for(scene), scene.params
     x0 = np.asarray(positions, dtype=float)
-    # the package's own eigensolver, so that the modes tried, their order and signs (and so the
-    # catalog's state numbers) are the same on every host
-    _, hess = _gradient_and_hessian(k, p, n, x0.ravel())
-    lam, vec = symmetric_eigen(hess)
+    # the Hessian over every overlap (U's curvature), and the package's own eigensolver, so
+    # that the modes tried, their order and signs (and so the catalog's state numbers) are the
+    # same on every host
+    lam, vec = symmetric_eigen(hessian(scene, x0, contact_force=0.0))
     zero = NEGATIVE_TOL * np.abs(lam).max()
     found: list[np.ndarray] = []
     out = []
@@ -141,8 +133,8 @@ def saddles_of(scene: Scene, positions, protocol: Deposition | None = None) -> l
             if saddle is None or any(np.abs(saddle - s).max() < SAME_SADDLE for s in found):
                 continue
             found.append(saddle)
-            _, h = _gradient_and_hessian(k, p, n, saddle.ravel())
-            unstable = symmetric_eigen(h)[1][:, 0].reshape(n, 2)
+            unstable = symmetric_eigen(hessian(scene, saddle, contact_force=0.0))[1][:, 0]
+            unstable = unstable.reshape(n, 2)
             sides = tuple(relax(scene, saddle + s * DESCENT_PUSH * unstable, protocol)
                           for s in (1.0, -1.0))
             out.append(Saddle(saddle, float(k.potential_energy(saddle, p)), sides))
