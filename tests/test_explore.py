@@ -20,10 +20,13 @@ import pytest
 
 from mspackings.enumerate import Scene
 from mspackings.graphs import transition_graph
-from mspackings.stability import analyze
+from mspackings.stability import analyze, hessian, saddles_of
 from mspackings.workflows import open_catalog, run_campaign, run_exploration
 from mspackings.workflows._schema import CARRIED_NOT_MS, NOT_CARRIED, VERTEX_KINDS
+from mspackings.workflows._summaries import stored_transitions
+from mspackings.workflows._walk_store import SAME_SADDLE_ENERGY
 
+import naive
 from clitools import COMMAND, cli
 from stores import assert_same_snapshot, find_state, snapshot
 
@@ -157,6 +160,46 @@ def test_transition_graph_recounts_the_skeleton(explored_n4):
     assert g.number_of_edges() > 0
 
 
+def test_stored_saddles_are_index_1_points_above_the_states_they_join(explored_n4):
+    path, _ = explored_n4
+    cat = open_catalog(path)
+    e = cat.explore
+    rows, energy = e["saddle_states"], e["saddle_energy"]
+    assert len(rows) == cat.attrs["explore"]["n_saddles"] > 0
+    d, m = np.asarray(N4.diameters), np.asarray(N4.masses)
+    state_energy = [naive.energy(x, d, m, N4.width, N4.gamma) for x in cat.states["positions"]]
+    for (searched, *sides), u, x in zip(rows, energy, e["saddle_positions"]):
+        # the energy written from the plain formula, to its round-off (3N terms of order 10)
+        assert u == pytest.approx(naive.energy(x, d, m, N4.width, N4.gamma), rel=1e-13, abs=1e-13)
+        lam = np.linalg.eigvalsh(hessian(N4, x, contact_force=0.0))
+        assert (lam < -1e-9 * np.abs(lam).max()).sum() == 1  # index 1
+        for s in sides:
+            # damped dynamics from a saddle only lose energy. A state's stored packing is
+            # another packing of it; without rattlers it is the same minimum (its energy to
+            # F^2 / lambda), while a rattler may rest higher in its cage there, so those states
+            # are left out
+            if s >= 0 and not cat.states["rattlers"][s].any():
+                assert state_energy[s] < u
+    # one row per saddle: no two rows join the same states at the same energy
+    for a in range(len(rows)):
+        for b in range(a):
+            if sorted(rows[a][1:]) == sorted(rows[b][1:]):
+                assert abs(energy[a] - energy[b]) > SAME_SADDLE_ENERGY * max(1.0, abs(energy[a]))
+    # every stored row is a saddle the search finds again from the state it names
+    for searched in sorted(set(rows[:, 0].tolist()))[:3]:
+        found = saddles_of(N4, cat.states["positions"][searched])
+        at = rows[:, 0] == searched
+        for u, x in zip(energy[at], e["saddle_positions"][at]):
+            assert any(np.abs(f.positions - x).max() < 1e-12 and f.energy == u for f in found)
+    # the transition graph joins exactly the pairs of states the saddles join
+    graph = stored_transitions(cat)
+    pairs = {tuple(sorted(r[1:])) for r in rows.tolist() if min(r[1:]) >= 0 and r[1] != r[2]}
+    assert {tuple(sorted((a, b))) for a, b, k in graph.edges(data="saddles") if k} == pairs
+    for a, b, data in graph.edges(data=True):
+        if data["saddles"]:
+            assert data["barrier"][a] == data["saddle_energy"] - graph.nodes[a]["energy"]
+
+
 def test_report_of_an_explored_store_before_any_trial(explored_n4, tmp_path):
     import json
     from mspackings.workflows import report
@@ -213,7 +256,7 @@ def test_explore_refuses_a_vibrated_or_older_store_without_touching_it(tmp_path,
     proc = cli("explore", str(store), env=env)
     assert proc.returncode == 2 and "deposition stores only" in proc.stderr, proc.stderr
     assert tree(store) == before
-    group.update_attributes({"protocol": {"name": "deposition"}, "format": "mspackings-catalog/2"})
+    group.update_attributes({"protocol": {"name": "deposition"}, "format": "mspackings-catalog/3"})
     before = tree(store)
     proc = cli("explore", str(store), env=env)
     assert proc.returncode == 2 and FORMAT in proc.stderr, proc.stderr

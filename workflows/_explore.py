@@ -101,7 +101,7 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
                     commit_interval: float = DEFAULT_COMMIT_INTERVAL, progress=None,
                     handle_signals: bool = True, scheduler: str | None = None,
                     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT) -> ExploreResult:
-    """Enumerate a scene's MS states into a catalog store (format /3), or resume that.
+    """Enumerate a scene's MS states into a catalog store (format /4), or resume that.
 
     Parameters
     ----------

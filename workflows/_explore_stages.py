@@ -16,8 +16,8 @@ from ._catalog import Catalog
 from ._explore_tasks import (carry_task, default_seeds, escape_task, gamma_star_task,
                              saddle_task, trace_task)
 from ._rate import RecentRate
-from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, NOT_CARRIED
-from ._walk_store import restore_walk, walk_rows
+from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, FIRST_REACH, NOT_CARRIED
+from ._walk_store import SaddleRows, restore_saddles, restore_walk, walk_rows
 
 __all__ = ["Exploration", "PACKING_CHUNK"]
 
@@ -44,6 +44,7 @@ class Exploration:
                           "saturated": False}
             self.wall_before = 0.0
             self.vertex_state, self.dead_end_state = [], []
+            self.saddle_rows = SaddleRows()
             self.seeded = []
         else:
             a = stored.attrs
@@ -54,6 +55,7 @@ class Exploration:
             self.wall_before = float(a["wall_seconds"])
             self.vertex_state, self.dead_end_state = restore_walk(self.walker, stored.explore,
                                                                   self.info)
+            self.saddle_rows = restore_saddles(stored.explore)
             self.seeded = list(self.info.get("seeded_states", []))
         self._reached = {int(k) for k in np.flatnonzero(self.catalog.explored)}
 
@@ -79,13 +81,14 @@ class Exploration:
                           "ms_vertices": w.kind_counts["ms"],
                           "marginal_vertices": w.kind_counts["marginal"],
                           "disagreements": self.catalog.explored_disagreements,
+                          "n_saddles": len(self.saddle_rows),
                           "wall_seconds": self.info.get("wall_seconds", 0.0)})
         self._grow_states()
         wall = self.wall_before + self.job.seconds()
         self.job.commit(lambda: self.writer.commit(
             self.catalog, {**self.attrs, "explore": self.info,
                            "explore_settings": {"ceiling": self.ceiling}},
-            wall, walk=walk_rows(w, self.vertex_state, self.dead_end_state)))
+            wall, walk=walk_rows(w, self.vertex_state, self.dead_end_state, self.saddle_rows)))
         self.client_seconds += time.perf_counter() - t
 
     def _maybe_commit(self):
@@ -243,7 +246,7 @@ class Exploration:
                          for active, forces in degenerate_bases(self.scene, positions)]
         # a dead end's state is the first MS state of its jobs; the committed record keeps the
         # states its other bases were the first to reach
-        record = self.info.setdefault("degenerate_explored", [])
+        record = self.info.setdefault(FIRST_REACH["degenerate"], [])
         for vid, converged, stable, positions, rattlers, eigenvalues, key in \
                 self._map(carry_task, jobs, self.mirror):
             state = CARRIED_NOT_MS
@@ -262,50 +265,56 @@ class Exploration:
         self._report("carry")
         self.commit()
 
-    def _saddles(self):
-        """The saddles next to every state not yet searched from, in state order, new ones
-        too: the catalog closed under saddle connections (:func:`saddles_of`)."""
-        while int(self.info.get("saddle_searched", 0)) < self.catalog.n_states \
-                and not self.interrupted:
-            first = int(self.info.get("saddle_searched", 0))
+    def _closure(self, stage, counter, task, merge):
+        """Run ``task`` from every state not yet done (``info[counter]``), in state order, and
+        from the states it adds: the catalog closed under ``task``. ``merge(state, result)``
+        takes each state's result; states are merged in order, so what a commit holds is a
+        prefix of the search. Commits when due; stops on a signal."""
+        while int(self.info.get(counter, 0)) < self.catalog.n_states and not self.interrupted:
+            first = int(self.info.get(counter, 0))
             jobs = [(s, self.catalog.positions[s]) for s in range(first, self.catalog.n_states)]
-            record = self.info.setdefault("saddle_explored", [])
-            n_saddles = int(self.info.get("n_saddles", 0))
-            for state, saddles in self._map(saddle_task, jobs, self.mirror):
-                n_saddles += len(saddles)
-                for _, sides in saddles:
-                    for converged, stable, positions, rattlers, eigenvalues, key in sides:
-                        if converged and stable:
-                            hit, _ = self.catalog.add_explored(positions, rattlers, eigenvalues,
-                                                               key)
-                            if hit not in self._reached:
-                                self._reached.add(hit)
-                                record.append(hit)  # the committed record of what it reached
-                # states are merged in order, so what is committed is a prefix of the search
-                self.info["saddle_searched"] = state + 1
-                self.info["n_saddles"] = n_saddles
+            for state, result in self._map(task, jobs, self.mirror):
+                merge(state, result)
+                self.info[counter] = state + 1
                 if self.interrupted:
                     break
                 self._maybe_commit()
-            self._report("saddles")
+            self._report(stage)
             self.commit()
 
+    def _reach(self, record, side) -> int:
+        """The state of a classified packing ``side`` (added when new), CARRIED_NOT_MS when it
+        is not MS; a state no stage reached before goes into ``record``, the committed record
+        of what a stage reached first."""
+        converged, stable, positions, rattlers, eigenvalues, key = side
+        if not (converged and stable):
+            return CARRIED_NOT_MS
+        hit, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
+        if hit not in self._reached:
+            self._reached.add(hit)
+            record.append(hit)
+        return hit
+
+    def _saddles(self):
+        """The saddles next to every state (:func:`saddles_of`), each distinct one stored with
+        the states its sides reach: the catalog closed under saddle connections."""
+        record = self.info.setdefault(FIRST_REACH["saddle"], [])
+
+        def merge(state, saddles):
+            self.info["saddles_found"] = int(self.info.get("saddles_found", 0)) + len(saddles)
+            for energy, positions, sides in saddles:
+                joined = [self._reach(record, side) for side in sides]
+                self.saddle_rows.add(state, joined, energy, positions)
+        self._closure("saddles", "saddle_searched", saddle_task, merge)
+
     def _escape(self):
-        """Escape moves from every state not yet escaped from, in state order, new ones too."""
-        while int(self.info.get("escaped", 0)) < self.catalog.n_states and not self.interrupted:
-            first = int(self.info.get("escaped", 0))
-            jobs = [(s, self.catalog.positions[s]) for s in range(first, self.catalog.n_states)]
-            record = self.info.setdefault("escape_explored", [])
-            for state, moves in self._map(escape_task, jobs, self.mirror):
-                for converged, stable, positions, rattlers, eigenvalues, key in moves:
-                    if converged and stable:
-                        hit, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
-                        if hit not in self._reached:
-                            self._reached.add(hit)
-                            record.append(hit)  # the committed record of what escapes reached
-            self.info["escaped"] = first + len(jobs)
-            self._report("escape")
-            self.commit()
+        """Escape moves from every state, the catalog closed under them (a cross-check)."""
+        record = self.info.setdefault(FIRST_REACH["escape"], [])
+
+        def merge(state, moves):
+            for move in moves:
+                self._reach(record, move)
+        self._closure("escape", "escaped", escape_task, merge)
 
     def _gamma_star(self):
         """gamma* of every state whose gamma* is not computed yet, in state order."""

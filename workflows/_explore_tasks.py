@@ -76,10 +76,10 @@ def carry_task(scene: dict, mirror: bool, jobs) -> list:
 
 
 def saddle_task(scene: dict, mirror: bool, jobs) -> list:
-    """[(state, [(saddle energy, [(converged, stable, positions, rattlers, eigenvalues, key)
-    of each side])])] for jobs [(state, positions)]."""
+    """[(state, [(saddle energy, saddle positions, [(converged, stable, positions, rattlers,
+    eigenvalues, key) of each side])])] for jobs [(state, positions)]."""
     scene_obj = Scene.from_dict(scene)
-    return [(state, [(s.energy, [(r.converged, *_classified(scene_obj, r, mirror))
+    return [(state, [(s.energy, s.positions, [(r.converged, *_classified(scene_obj, r, mirror))
                                  for r in s.sides])
                      for s in saddles_of(scene_obj, positions)])
             for state, positions in jobs]

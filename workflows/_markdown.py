@@ -15,7 +15,9 @@ def completeness_lines(c) -> list:
              f"- states: {c['states']}; explored {c['explored']}, sampled {c['sampled']}, "
              f"explored only {c['explored_only']}",
              "- saddle search " + ("closed (every state searched from)" if c["saddle_closed"]
-                                   else "NOT closed") + f": {c['saddles']} index-1 saddles",
+                                   else "NOT closed") + f": {c['saddles']} index-1 saddles "
+             f"joining {c['saddle_transitions']} pairs of states; the transition graph (moves "
+             f"and saddles) has {c['transition_components']} connected components",
              "- states reached, by source: " + ", ".join(
                  f"{name.replace('_', ' ')} {count}" for name, count in c["sources"].items()),
              "- the completeness claim rests on the walk's closure, the carry of every vertex and "

@@ -16,8 +16,8 @@ import numpy as np
 import zarr
 
 from ._catalog import counts_and_spreads
-from ._schema import (EMPTY_EXPLORATION, READABLE_FORMATS, arrays_of, committed_rows,
-                      format_version, groups_of, row_symbol)
+from ._schema import (EMPTY_EXPLORATION, FIRST_REACH, READABLE_FORMATS, arrays_of,
+                      committed_rows, format_version, groups_of, row_symbol)
 
 __all__ = ["StoreError", "StoredCatalog", "open_catalog", "store_lock", "check_store_path",
            "check_new_store_path", "read_attributes", "read_group", "first_trials"]
@@ -36,7 +36,7 @@ class StoredCatalog:
     states: dict
     trials: dict
     commits: dict
-    explore: dict = None  # format /3: the walk's vertices, edges and dead ends; else empty
+    explore: dict = None  # format /3 on: the walk's vertices, edges, dead ends (/4: saddles)
 
 
 def check_store_path(path) -> Path:
@@ -177,8 +177,7 @@ def _committed_exploration(e: dict, explore: dict, gamma_star, n_states: int):
                        ("dead_end_state", e.get("n_carried_dead_ends", 0))):
         reached = explore[name][:rows]
         explored[reached[(reached >= 0) & (reached < n_states)]] = True
-    escaped = [k for stage in ("escape", "saddle", "degenerate")
-               for k in e.get(f"{stage}_explored", []) if k < n_states]
+    escaped = [k for record in FIRST_REACH.values() for k in e.get(record, []) if k < n_states]
     explored[escaped] = True
     gamma_star = np.array(gamma_star, dtype=np.float64)
     gamma_star[int(e.get("gamma_star_done", 0)):] = np.nan

@@ -18,13 +18,14 @@ from ._catalog import UNWRITTEN
 __all__ = ["FORMAT", "READABLE_FORMATS", "RULES_REVISION", "format_version", "Group", "Array",
            "GROUPS", "ARRAYS", "ROW_COUNTS", "arrays_of", "groups_of", "find_array", "row_symbol",
            "group_chunk", "committed_rows", "markdown_table", "VERTEX_KINDS", "DEAD_END_STATUS",
-           "NOT_CARRIED", "CARRIED_NOT_MS", "EMPTY_EXPLORATION", "TABLE_BEGIN", "TABLE_END"]
+           "NOT_CARRIED", "CARRIED_NOT_MS", "FIRST_REACH", "EMPTY_EXPLORATION", "TABLE_BEGIN",
+           "TABLE_END"]
 
 FORMAT_NAME = "mspackings-catalog"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 FORMAT = f"{FORMAT_NAME}/{FORMAT_VERSION}"
 #: Formats this version reads: each holds the arrays of the table introduced up to its number
-#: (/2 added the protocol-specific arrays, /3 exploration).
+#: (/2 added the protocol-specific arrays, /3 exploration, /4 the soft saddles).
 READABLE_FORMATS = tuple(f"{FORMAT_NAME}/{v}" for v in range(1, FORMAT_VERSION + 1))
 #: Revision of the rules a store's trials were made and merged under (engine and catalog). 2: the
 #: Newton finish only at a minimum, mirror images apart with mirror off, a continuous vibrated
@@ -40,10 +41,14 @@ DEAD_END_STATUS = ("degenerate", "failed")
 NOT_CARRIED = -1
 #: ``explore/vertex_state`` of a carried vertex whose soft packing is not MS.
 CARRIED_NOT_MS = -2
+#: The keys of ``attrs["explore"]`` that record, in order, the states a stage reached before
+#: any other did (by the stage: degenerate bases past the first, saddles, escape moves).
+FIRST_REACH = {"degenerate": "degenerate_explored", "saddle": "saddle_explored",
+               "escape": "escape_explored"}
 #: An empty exploration: what ``attrs["explore"]`` holds before any walk.
 EMPTY_EXPLORATION = {"n_vertices": 0, "n_edges": 0, "n_dead_ends": 0, "vertices_done": 0,
                      "n_carried": 0, "closed": False, "stage": "none", "seeds": 0,
-                     "wall_seconds": 0.0, "traces": 0}
+                     "wall_seconds": 0.0, "traces": 0, "n_saddles": 0}
 
 
 def format_version(fmt: str) -> int:
@@ -112,9 +117,10 @@ GROUPS = (Group("states", STATE_CHUNK, "S", 1), Group("explore", VERTEX_CHUNK, N
 #: Where each row count is committed: a key of the root attributes, or of ``explore``.
 ROW_COUNTS = {"S": ("n_states",), "T": ("trials_done",), "C": ("n_commits",),
               "V": ("explore", "n_vertices"), "E": ("explore", "n_edges"),
-              "D": ("explore", "n_dead_ends")}
+              "D": ("explore", "n_dead_ends"), "P": ("explore", "n_saddles")}
 _ROW_NAMES = {"S": "states", "T": "trials", "C": "commits", "V": "the walk's vertices",
-              "E": "its edges", "D": "its dead ends", "N": "disks"}
+              "E": "its edges", "D": "its dead ends",
+              "P": "the soft saddles", "N": "disks"}
 
 _NAN = float("nan")
 _KINDS = ", ".join(f"{k} {kind}" for k, kind in enumerate(VERTEX_KINDS))
@@ -158,6 +164,13 @@ ARRAYS = (
           "where it ended"),
     Array("explore", "dead_end_state", "int32", ("D",), -9, "column", 3,
           "the soft state of a degenerate point, as `vertex_state`"),
+    Array("explore", "saddle_states", "int32", ("P", 3), -9, "rows", 4,
+          f"(the state searched from, the state each side descends to); {CARRIED_NOT_MS} a side "
+          f"that ends in no MS packing; one row per saddle up to equal energy"),
+    Array("explore", "saddle_energy", "float64", ("P",), _NAN, "rows", 4,
+          "U at the saddle (a barrier is this minus a side's energy)"),
+    Array("explore", "saddle_positions", "float64", ("P", "N", 2), _NAN, "rows", 4,
+          "where the saddle is"),
     Array("trials", "state", "int32", ("T",), UNWRITTEN, "rows", 1,
           f"the state of each trial; -1 not MS, -2 not converged, {UNWRITTEN} unwritten"),
     Array("trials", "distance", "float64", ("T",), _NAN, "rows", 1,

@@ -172,7 +172,7 @@ class CatalogStore:
             protocol: where each chain's cycle ``trials_done // K`` starts), so that a resume
             reads the row of its own commit.
         walk : dict, optional
-            An exploration (format /3): the ``explore/`` arrays by name from row 0;
+            An exploration (format /3 on): the ``explore/`` arrays by name from row 0;
             ``attrs["explore"]`` must hold their counts.
 
         Each array is written as the schema says: ``"rows"`` arrays from their stored length,

@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import math
 
+import networkx as nx
 import numpy as np
 
+from mspackings.enumerate import Scene, kernels_for
+from mspackings.graphs import transition_graph
+
 from ._estimators import chao1, coverage, fit_exponential, good_turing_unseen, wilson_interval
-from ._schema import VERTEX_KINDS
+from ._schema import FIRST_REACH, VERTEX_KINDS
 from ._store import open_catalog
 
 #: Checkpoints at most on the curves of the unseen probability.
@@ -130,19 +134,39 @@ def sources(cat) -> dict:
             out[f"{name}_vertices"] = sorted(set(reached.tolist()))
         dead = np.asarray(arrays["dead_end_state"][:int(e.get("n_carried_dead_ends", 0))])
         out["degenerate_points"] = sorted(set(dead[(dead >= 0) & (dead < n_states)].tolist())
-                                          | {k for k in e.get("degenerate_explored", [])
+                                          | {k for k in e.get(FIRST_REACH["degenerate"], [])
                                              if k < n_states})
     else:
         for name in ("ms_vertices", "marginal_vertices", "unstable_vertices", "degenerate_points"):
             out[name] = []
     for stage in ("saddle", "escape"):
         out[f"{stage}s" if stage == "saddle" else stage] = sorted(
-            k for k in e.get(f"{stage}_explored", []) if k < n_states)
+            k for k in e.get(FIRST_REACH[stage], []) if k < n_states)
     out["sampling"] = np.flatnonzero(cat.states["count"] > 0).tolist()
     minima = set(out["ms_vertices"]) | set(out["marginal_vertices"])
     out["unstable_vertices_only"] = sorted(set(out["unstable_vertices"]) - minima)
     out["escape_only"] = out["escape"]
     return out
+
+
+def stored_transitions(cat) -> nx.Graph:
+    """The transition graph of an explored catalog (a :class:`StoredCatalog`): the walk's
+    single-contact moves and the soft saddles, with each state's energy and each edge's
+    barriers (:func:`mspackings.graphs.transition_graph`)."""
+    e, arrays, n_states = cat.attrs["explore"], cat.explore, int(cat.attrs["n_states"])
+    if not arrays:
+        return transition_graph([], [], n_states)
+    scene = Scene.from_dict(cat.attrs["scene"])
+    k = kernels_for(scene)
+    energy = [float(k.potential_energy(np.ascontiguousarray(x), scene.params))
+              for x in cat.states["positions"]]
+    carried = int(e.get("n_carried", 0))
+    state = np.where(np.arange(len(arrays["vertex_state"])) < carried,
+                     arrays["vertex_state"], -1)
+    saddles = arrays.get("saddle_states", np.zeros((0, 3), dtype=np.int32))
+    return transition_graph(arrays["edges"], state, n_states, saddles=saddles[:, 1:],
+                            saddle_energy=arrays.get("saddle_energy", np.zeros(0)),
+                            state_energy=energy)
 
 
 def completeness(cat) -> dict:
@@ -172,6 +196,7 @@ def completeness(cat) -> dict:
     trials_outside = int(st["count"][sampled_only].sum()) if sampled_only else 0
     bound = _upper_95(trials)
     found = sources(cat)
+    graph = stored_transitions(cat)
     return {
         "walk_closed": bool(e.get("closed")), "vertices": int(e["n_vertices"]),
         "edges": int(e["n_edges"]), "ms_vertices": int(e.get("ms_vertices", 0)),
@@ -187,6 +212,8 @@ def completeness(cat) -> dict:
         "missing_mass_below_95": bound if trials and not sampled_only else math.nan,
         "saddle_closed": int(e.get("saddle_searched", 0)) == int(cat.attrs["n_states"]),
         "saddles": int(e.get("n_saddles", 0)),
+        "saddle_transitions": sum(1 for *_, n in graph.edges(data="saddles") if n),
+        "transition_components": nx.number_connected_components(graph),
         "sources": {k: len(v) for k, v in found.items() if not k.endswith("_only")},
         "escape_only": found["escape_only"],
         "unstable_vertices_only": found["unstable_vertices_only"],

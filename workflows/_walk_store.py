@@ -1,5 +1,5 @@
-"""The walk in the store: a walker's vertices, edges and dead ends as the ``explore/`` arrays
-of the schema (:mod:`._schema`), and a walker re-entered from them."""
+"""The walk in the store: a walker's vertices, edges and dead ends and the soft saddles as the
+``explore/`` arrays of the schema (:mod:`._schema`), and a walker re-entered from them."""
 
 from __future__ import annotations
 
@@ -11,17 +11,58 @@ from mspackings.enumerate.hard import DeadEnd, Edge, Trace, Vertex
 
 from ._schema import ARRAYS, DEAD_END_STATUS, VERTEX_KINDS
 
-__all__ = ["walk_rows", "restore_walk"]
+__all__ = ["walk_rows", "restore_walk", "restore_saddles", "SaddleRows", "SAME_SADDLE_ENERGY"]
 
 _WALK_ARRAYS = tuple(a.name for a in ARRAYS if a.group == "explore")
 
+#: Two saddles that join the same two states are one when their energies agree to this,
+#: relative to the larger magnitude (floor 1). A search stops with every force below
+#: ``SADDLE_FORCE`` (1e-10), so one saddle found from two sides has its energy to about
+#: F^2 / lambda (below 1e-15), and a sum of 3N terms is rounded to about 1e-15 of it; distinct
+#: saddles of one pair of states at equal energy are images of each other under a swap of equal
+#: disks or the mirror, which the catalog counts as one transition.
+SAME_SADDLE_ENERGY = 1e-12
 
-def walk_rows(walker, vertex_state, dead_end_state) -> dict:
+
+class SaddleRows:
+    """The distinct soft saddles of an exploration, in the order they were found: for each,
+    the state searched from, the states its two sides descend to, its energy and positions."""
+
+    def __init__(self, states=(), energy=(), positions=()):
+        self.states = [tuple(int(v) for v in row) for row in states]
+        self.energy = [float(u) for u in energy]
+        self.positions = [np.array(x) for x in positions]
+        self._energies = {}  # (lower side, higher side) -> energies of the saddles between them
+        for row, u in zip(self.states, self.energy):
+            self._energies.setdefault(_pair(row), []).append(u)
+
+    def __len__(self):
+        return len(self.energy)
+
+    def add(self, searched: int, sides, energy: float, positions) -> bool:
+        """Add a saddle unless one between the same states has its energy; whether added."""
+        row = (int(searched), int(sides[0]), int(sides[1]))
+        known = self._energies.setdefault(_pair(row), [])
+        if any(abs(energy - u) <= SAME_SADDLE_ENERGY * max(1.0, abs(u), abs(energy))
+               for u in known):
+            return False
+        known.append(float(energy))
+        self.states.append(row)
+        self.energy.append(float(energy))
+        self.positions.append(np.asarray(positions))
+        return True
+
+
+def _pair(row) -> tuple:
+    return min(row[1], row[2]), max(row[1], row[2])
+
+
+def walk_rows(walker, vertex_state, dead_end_state, saddles: SaddleRows) -> dict:
     """Every ``explore/`` array of the schema, from row 0, as a commit writes it (cast to the
     schema's dtypes there).
 
     ``vertex_state`` and ``dead_end_state``: the soft state each vertex and each dead end was
-    carried to, one entry each (``NOT_CARRIED`` where none).
+    carried to, one entry each (``NOT_CARRIED`` where none); ``saddles`` the soft saddles.
     """
     w = walker
     rows = {"vertex_positions": [v.positions for v in w.vertices],
@@ -35,7 +76,9 @@ def walk_rows(walker, vertex_state, dead_end_state) -> dict:
             "dead_ends": [(d.source, d.dropped, DEAD_END_STATUS.index(d.status))
                           for d in w.dead_ends],
             "dead_end_positions": [d.trace.positions for d in w.dead_ends],
-            "dead_end_state": dead_end_state}
+            "dead_end_state": dead_end_state,
+            "saddle_states": saddles.states, "saddle_energy": saddles.energy,
+            "saddle_positions": saddles.positions}
     return {name: rows[name] for name in _WALK_ARRAYS}
 
 
@@ -60,3 +103,8 @@ def restore_walk(walker, e: dict, info: dict) -> tuple[list, list]:
     walker.next_vertex = int(info["vertices_done"])
     walker.n_traces = int(info["traces"])
     return [int(v) for v in e["vertex_state"]], [int(v) for v in e["dead_end_state"]]
+
+
+def restore_saddles(e: dict) -> SaddleRows:
+    """The committed soft saddles (``e``: the ``explore/`` arrays cut to the commit)."""
+    return SaddleRows(e["saddle_states"], e["saddle_energy"], e["saddle_positions"])
