@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 from mspackings.enumerate import Scene
-from mspackings.enumerate.hard import (FORCE_TOL, GAP_TOL, classify_vertex, constraint_labels,
-                                       constraints, default_ceiling, seed_vertex, trace_edge,
-                                       vertex_forces, vertex_from_positions, walk)
+from mspackings.enumerate.hard import (FORCE_TOL, GAP_TOL, Walker, classify_vertex,
+                                       constraint_labels, constraints, default_ceiling,
+                                       seed_vertex, trace_edge, vertex_forces,
+                                       vertex_from_positions, walk)
+from mspackings.enumerate.hard._symmetry import matches
 
 from naive.hard import (brute_force_vertices, hard_fd_jacobian, hard_gaps, hard_grad_energy,
                    hard_same_sets, hard_symmetries)
@@ -225,6 +227,86 @@ def test_counts_do_not_depend_on_a_higher_ceiling(walk_n3):
     assert high.closed
     assert len(high.vertices) == len(walk_.vertices) and len(high.edges) == len(walk_.edges)
     assert hard_same_sets(scene, [v.positions for v in high.ms], [v.positions for v in walk_.ms], False)
+
+
+# --- the vertex key --------------------------------------------------------------------------
+
+def image_of(scene, vertex, perm, mirrored):
+    """Positions and active constraints of ``vertex`` with disk i moved to perm[i] (and
+    mirrored), its constraints renamed from their labels (not from the package's tables)."""
+    labels = constraint_labels(scene.n)
+    index = {label: k for k, label in enumerate(labels)}
+    side = {"left": "right", "right": "left"} if mirrored else {}
+    positions = np.empty_like(vertex.positions)
+    positions[list(perm)] = vertex.positions
+    if mirrored:
+        positions[:, 0] = scene.width - positions[:, 0]
+    active = []
+    for k in vertex.active:
+        label = labels[k]
+        if label[0] == "pair":
+            i, j = sorted((perm[label[1]], perm[label[2]]))
+            active.append(index[("pair", i, j)])
+        else:
+            active.append(index[(side.get(label[0], label[0]), perm[label[1]])])
+    return positions, tuple(sorted(active))
+
+
+def test_every_image_of_a_vertex_has_its_key_and_distinct_vertices_mostly_do_not(rng):
+    scene = Scene(n=5, width=2.65)  # three small disks and two large: swaps within both
+    w = walk(scene, [seed_vertex(scene)], mirror=True, max_vertices=400)
+    for mirror in (False, True):
+        walker = Walker(scene, w.ceiling, mirror)
+        keys = [walker.key(v) for v in w.vertices]
+        for v, key in zip(w.vertices, keys):
+            small, large = np.flatnonzero(scene.species == 0), np.flatnonzero(scene.species == 1)
+            perm = np.arange(scene.n)
+            perm[small], perm[large] = rng.permutation(small), rng.permutation(large)
+            for mirrored in ((False, True) if mirror else (False,)):
+                positions, active = image_of(scene, v, perm, mirrored)
+                image = type(v)(positions, active, v.forces, v.kind, v.energy)
+                assert walker.key(image) == key
+        # not a constant: the key is what spreads vertices over buckets (and workers)
+        assert len(set(keys)) > 0.5 * len(keys)
+
+
+def assert_keyed_lookup_is_the_full_search(scene):
+    """Every trace end of a closed walk is found by the keyed look-up where a search over every
+    vertex (energy within 1e-6, then a match of positions) finds it, and shares its key."""
+    ends = []
+
+    def recording(*args):
+        trace = trace_edge(*args)
+        if trace.status == "vertex":
+            ends.append(trace.vertex)
+        return trace
+
+    w = walk(scene, [seed_vertex(scene)], mirror=True, max_vertices=10**6, tracer=recording)
+    assert w.closed
+    walker = Walker(scene, w.ceiling, True)
+    for v in w.vertices:
+        walker.restore_vertex(v)
+    energy = np.array([v.energy for v in w.vertices])
+    order = np.argsort(energy)
+    for end in ends:
+        lo, hi = np.searchsorted(energy[order], [end.energy - 1e-6, end.energy + 1e-6])
+        full = sorted(int(vid) for vid in order[lo:hi]
+                      if matches(scene, w.vertices[vid].positions, end.positions, True))
+        hit = walker.find(end)
+        assert len(full) == 1  # each end was found or added: a vertex of the walk, once
+        assert hit is not None and hit[0] == full[0]
+        assert walker.key(end) == walker.key(w.vertices[full[0]])
+    print(f"N = {scene.n}: {len(ends)} trace ends, {len(w.vertices)} vertices, "
+          f"{len({walker.key(v) for v in w.vertices})} keys")
+
+
+def test_n5_keyed_lookup_is_the_full_search():
+    assert_keyed_lookup_is_the_full_search(Scene(n=5, width=2.65))
+
+
+@pytest.mark.slow
+def test_n6_keyed_lookup_is_the_full_search():
+    assert_keyed_lookup_is_the_full_search(Scene(n=6, width=2.65))
 
 
 # --- seeds ------------------------------------------------------------------------------------

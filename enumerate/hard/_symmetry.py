@@ -1,5 +1,6 @@
 """Symmetries of the hard-disk walk: configurations equal up to swaps of equal disks and the
-mirror image, and what such a map does to constraint indices.
+mirror image, what such a map does to constraint indices, and a key that symmetric vertices
+share.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ import numpy as np
 from .._jit import jit
 from ._constraints import SIDES
 
-__all__ = ["matches", "signature", "relabel", "MATCH_TOL"]
+__all__ = ["matches", "relabel", "vertex_key", "side_colours", "MATCH_TOL"]
 
 #: Two configurations are one when every disk matches within this distance.
 MATCH_TOL = 1e-8
@@ -64,15 +65,100 @@ def _match_kernel(target, query, species, tol2, perm):
     return True
 
 
-def signature(geom, active, mirror):
-    """Contact types up to swaps of equal disks (and of the walls when mirrored): a hash key."""
-    species = geom.scene.species
-    names = []
-    for k in active:
-        label = geom.labels[k]
-        if label[0] == "pair":
-            names.append(("pair",) + tuple(sorted((species[label[1]], species[label[2]]))))
+def side_colours(scene, mirror: bool) -> np.ndarray:
+    """The colour of each side of :data:`SIDES` in :func:`vertex_key`'s graph: a wall and its
+    mirror image share one when ``mirror`` (the ceiling is its own)."""
+    swap = scene.cell.mirror_walls
+    out = np.arange(len(SIDES), dtype=np.int64)
+    if mirror:
+        for side, image in enumerate(swap):
+            out[side] = min(side, image)
+    return out
+
+
+def vertex_key(geom, active, colours) -> int:
+    """A 63-bit integer that a vertex shares with every image of it under swaps of equal disks
+    (and the mirror, when ``colours`` from :func:`side_colours` merge the walls it swaps).
+
+    The key is a hash of the active-constraint graph: disks coloured by species, one node per
+    side coloured by ``colours``, an edge per active constraint, refined by colour refinement
+    (Weisfeiler-Lehman, n rounds) and folded over the sorted colours. Refinement commutes with
+    relabelling, so symmetric vertices share the key; distinct vertices may share it too (one
+    graph with two embeddings, or a hash collision), which a look-up settles by :func:`matches`.
+    The hash is integer arithmetic only, the same on every host.
+    """
+    return int(_graph_key(np.asarray(active, dtype=np.int64), geom.n, geom.n_pairs,
+                          geom.arrays.pi, geom.arrays.pj, geom.scene.species.astype(np.int64),
+                          colours))
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+@jit
+def _fold(h, v):
+    """splitmix64's finaliser of ``h`` combined with ``v`` (both uint64)."""
+    x = h ^ (v + _GOLDEN + (h << np.uint64(6)) + (h >> np.uint64(2)))
+    x = (x ^ (x >> np.uint64(30))) * _MIX1
+    x = (x ^ (x >> np.uint64(27))) * _MIX2
+    return x ^ (x >> np.uint64(31))
+
+
+@jit
+def _sort_small(values, count):
+    """Insertion sort of ``values[:count]`` in place (a node has a handful of neighbours)."""
+    for i in range(1, count):
+        v = values[i]
+        j = i - 1
+        while j >= 0 and values[j] > v:
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = v
+
+
+@jit
+def _graph_key(active, n, n_pairs, pi, pj, species, colours):
+    m = n + colours.shape[0]  # disks, then one node per side
+    degree = np.zeros(m + 1, dtype=np.int64)
+    ends = np.empty((active.shape[0], 2), dtype=np.int64)
+    for e in range(active.shape[0]):
+        k = active[e]
+        if k < n_pairs:
+            ends[e, 0], ends[e, 1] = pi[k], pj[k]
         else:
-            side = "wall" if mirror and label[0] in ("left", "right") else label[0]
-            names.append((side, species[label[1]]))
-    return tuple(sorted(names))
+            ends[e, 0], ends[e, 1] = (k - n_pairs) % n, n + (k - n_pairs) // n
+        degree[ends[e, 0] + 1] += 1
+        degree[ends[e, 1] + 1] += 1
+    start = np.cumsum(degree)  # node v's neighbours are adjacent[start[v]:start[v + 1]]
+    adjacent = np.empty(start[m], dtype=np.int64)
+    filled = start[:m].copy()
+    for e in range(active.shape[0]):
+        for side in range(2):
+            v = ends[e, side]
+            adjacent[filled[v]] = ends[e, 1 - side]
+            filled[v] += 1
+    colour = np.empty(m, dtype=np.uint64)
+    for v in range(n):
+        colour[v] = np.uint64(species[v])
+    for s in range(colours.shape[0]):
+        colour[n + s] = np.uint64(2 + colours[s])
+    around = np.empty(max(1, start[m]), dtype=np.uint64)
+    new = np.empty(m, dtype=np.uint64)
+    for _ in range(n):
+        for v in range(m):
+            count = start[v + 1] - start[v]
+            for c in range(count):
+                around[c] = colour[adjacent[start[v] + c]]
+            _sort_small(around, count)
+            h = _fold(colour[v], np.uint64(count))
+            for c in range(count):
+                h = _fold(h, around[c])
+            new[v] = h
+        colour[:] = new
+    _sort_small(colour, m)
+    h = np.uint64(m)
+    for v in range(m):
+        h = _fold(h, colour[v])
+    return np.int64(h >> np.uint64(1))

@@ -1,7 +1,8 @@
 """The walk: a breadth-first search over the vertices of the hard-disk limit along every edge.
 
 Vertices are found up to swaps of equal disks (and the mirror image, by default) with
-:mod:`._symmetry`; each edge is traced once, from either end, by :func:`._tracer.trace_edge`.
+:mod:`._symmetry`: a look-up of the vertex's key, then a match of positions among the few
+vertices that share it; each edge is traced once, from either end, by :func:`._tracer.trace_edge`.
 An edge ending where a further constraint is within ``GAP_TOL`` of closing ends at a
 *degenerate* point: it is recorded as a dead end and not walked on, as is a failed trace.
 """
@@ -17,7 +18,7 @@ import numpy as np
 
 from .._scene import Scene
 from ._constraints import geometry
-from ._symmetry import matches, relabel, signature
+from ._symmetry import matches, relabel, side_colours, vertex_key
 from ._tracer import Trace, trace_edge
 from ._vertex import vertex_from_positions
 
@@ -109,7 +110,8 @@ class Walker:
         self.n_traces = 0
         self._symmetries: list = []
         self._traced: list = []       # per vertex: constraint -> edge id or dead-end status
-        self._buckets: dict = {}
+        self._buckets: dict = {}      # vertex key -> ids of the vertices with that key
+        self._colours = side_colours(scene, self.mirror)
         self.kind_counts = Counter()  # vertices found, by kind
 
     @property
@@ -127,9 +129,15 @@ class Walker:
         """Every edge of every vertex found is traced."""
         return self.next_vertex == len(self.vertices)
 
-    def find(self, vertex):
-        """(id, table mapping its constraint indices to the stored vertex's), or None."""
-        for vid in self._buckets.get(signature(self.geometry, vertex.active, self.mirror), ()):
+    def key(self, vertex) -> int:
+        """The vertex's key (:func:`vertex_key`): equal for vertices equal up to symmetry."""
+        return vertex_key(self.geometry, vertex.active, self._colours)
+
+    def find(self, vertex, key: int | None = None):
+        """(id, table mapping its constraint indices to the stored vertex's), or None.
+
+        ``key``: the vertex's :meth:`key`, when known."""
+        for vid in self._buckets.get(self.key(vertex) if key is None else key, ()):
             if abs(self.vertices[vid].energy - vertex.energy) > 1e-6:
                 continue
             for perm, mirrored in matches(self.scene, self.vertices[vid].positions,
@@ -137,14 +145,14 @@ class Walker:
                 return vid, relabel(self.geometry, perm, mirrored)
         return None
 
-    def _add(self, vertex) -> int:
+    def _add(self, vertex, key: int | None = None) -> int:
         vid = len(self.vertices)
         self.vertices.append(vertex)
         self.kind_counts[vertex.kind] += 1
         self._symmetries.append([relabel(self.geometry, p, m) for p, m in
                                  matches(self.scene, vertex.positions, vertex.positions, self.mirror)])
         self._traced.append({})
-        self._buckets.setdefault(signature(self.geometry, vertex.active, self.mirror), []).append(vid)
+        self._buckets.setdefault(self.key(vertex) if key is None else key, []).append(vid)
         return vid
 
     def _mark(self, vid, k, outcome):
@@ -196,11 +204,12 @@ class Walker:
             self.dead_ends.append(DeadEnd(a, k, trace))
             self._mark(a, k, trace.status)
             return True
-        hit = self.find(trace.vertex)
+        key = self.key(trace.vertex)
+        hit = self.find(trace.vertex, key)
         if hit is None:
             if max_vertices is not None and len(self.vertices) >= max_vertices:
                 return False
-            b, table = self._add(trace.vertex), np.arange(self.geometry.size)
+            b, table = self._add(trace.vertex, key), np.arange(self.geometry.size)
         else:
             b, table = hit
         added = int(table[trace.added])
