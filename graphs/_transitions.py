@@ -19,15 +19,16 @@ def transition_graph(edges, vertex_state, n_states: int | None = None, *, saddle
     ``moves`` attribute counts such skeleton edges and whose ``contacts`` attribute lists one
     ``(dropped, added)`` constraint pair of each. Skeleton edges between two vertices of one
     state add to that node's ``internal_moves``. Moves that pass through vertices carried to no
-    state (unstable or ceiling vertices) are not edges here: this is the graph of direct
-    single-contact moves only.
+    state (unstable or ceiling vertices) are not edges here: its moves are direct single-contact
+    moves only.
 
     Saddles (the soft energy's index-1 saddles at the scene's gamma, each with the two states
     its sides descend to) join their two states too: an edge's ``saddles`` counts them and
     ``saddle_energy`` is the lowest one's energy (NaN on an edge of moves only; an edge of
     saddles only has ``moves`` 0). With ``state_energy``, each node has its ``energy`` and each
     edge ``barrier``, ``{s: saddle_energy - energy[s], t: ...}``, the height to climb from each
-    end. A saddle with both sides in one state adds to that node's ``internal_saddles``; one
+    end (from the packing whose energy is given: a state's rattler may rest higher in one
+    packing than in another, which lowers that barrier by the difference). A saddle with both sides in one state adds to that node's ``internal_saddles``; one
     with a side in no state (negative) is left out.
 
     Parameters

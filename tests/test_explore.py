@@ -21,10 +21,11 @@ import pytest
 from mspackings.enumerate import Scene
 from mspackings.graphs import transition_graph
 from mspackings.stability import analyze, hessian, saddles_of
+from mspackings.stability._saddles import NEGATIVE_TOL
 from mspackings.workflows import open_catalog, run_campaign, run_exploration
 from mspackings.workflows._schema import CARRIED_NOT_MS, NOT_CARRIED, VERTEX_KINDS
 from mspackings.workflows._summaries import stored_transitions
-from mspackings.workflows._walk_store import SAME_SADDLE_ENERGY
+from mspackings.workflows._walk_store import SAME_SADDLE_ENERGY, SaddleRows, restore_saddles
 
 import naive
 from clitools import COMMAND, cli
@@ -168,11 +169,13 @@ def test_stored_saddles_are_index_1_points_above_the_states_they_join(explored_n
     assert len(rows) == cat.attrs["explore"]["n_saddles"] > 0
     d, m = np.asarray(N4.diameters), np.asarray(N4.masses)
     state_energy = [naive.energy(x, d, m, N4.width, N4.gamma) for x in cat.states["positions"]]
+    compared = 0
     for (searched, *sides), u, x in zip(rows, energy, e["saddle_positions"]):
-        # the energy written from the plain formula, to its round-off (3N terms of order 10)
-        assert u == pytest.approx(naive.energy(x, d, m, N4.width, N4.gamma), rel=1e-13, abs=1e-13)
+        # the energy against the plain formula, summed in another order: about 30 terms, each
+        # at most about 0.02 here (m g y with g = gamma), rounded to 1e-16 of it: 1e-15 is 10x
+        assert u == pytest.approx(naive.energy(x, d, m, N4.width, N4.gamma), rel=0, abs=1e-15)
         lam = np.linalg.eigvalsh(hessian(N4, x, contact_force=0.0))
-        assert (lam < -1e-9 * np.abs(lam).max()).sum() == 1  # index 1
+        assert (lam < -NEGATIVE_TOL * np.abs(lam).max()).sum() == 1  # index 1, the search's rule
         for s in sides:
             # damped dynamics from a saddle only lose energy. A state's stored packing is
             # another packing of it; without rattlers it is the same minimum (its energy to
@@ -180,11 +183,13 @@ def test_stored_saddles_are_index_1_points_above_the_states_they_join(explored_n
             # are left out
             if s >= 0 and not cat.states["rattlers"][s].any():
                 assert state_energy[s] < u
-    # one row per saddle: no two rows join the same states at the same energy
+                compared += 1
+    assert compared > len(rows)  # most sides were compared
+    # one row per transition: no two rows join the same states at the same energy
     for a in range(len(rows)):
         for b in range(a):
             if sorted(rows[a][1:]) == sorted(rows[b][1:]):
-                assert abs(energy[a] - energy[b]) > SAME_SADDLE_ENERGY * max(1.0, abs(energy[a]))
+                assert abs(energy[a] - energy[b]) > SAME_SADDLE_ENERGY
     # every stored row is a saddle the search finds again from the state it names
     for searched in sorted(set(rows[:, 0].tolist()))[:3]:
         found = saddles_of(N4, cat.states["positions"][searched])
@@ -198,6 +203,20 @@ def test_stored_saddles_are_index_1_points_above_the_states_they_join(explored_n
     for a, b, data in graph.edges(data=True):
         if data["saddles"]:
             assert data["barrier"][a] == data["saddle_energy"] - graph.nodes[a]["energy"]
+
+
+def test_a_restored_saddle_table_knows_its_rows():
+    x = np.zeros((2, 2))
+    rows = SaddleRows()
+    assert rows.add(0, (1, 2), 0.5, x) and rows.add(1, (2, 1), 0.25, x)
+    assert not rows.add(2, (2, 1), 0.5 + 0.1 * SAME_SADDLE_ENERGY, x)  # the same transition
+    again = restore_saddles({"saddle_states": np.array(rows.states),
+                             "saddle_energy": np.array(rows.energy),
+                             "saddle_positions": np.array(rows.positions)})
+    assert not again.add(3, (1, 2), 0.25, x)
+    assert again.add(3, (1, 2), 0.25 + 10 * SAME_SADDLE_ENERGY, x)
+    assert again.add(3, (1, 3), 0.5, x)  # another pair at that energy
+    assert len(again) == 4 and again.states[-1] == (3, 1, 3)
 
 
 def test_report_of_an_explored_store_before_any_trial(explored_n4, tmp_path):
@@ -240,6 +259,31 @@ def test_columns_a_killed_commit_rewrote_are_read_from_what_was_committed(explor
     assert np.array_equal(again.states["gamma_star"], before.states["gamma_star"], equal_nan=True)
 
 
+def test_an_exploration_of_format_3_is_read_reported_and_sampled_in_its_format(explored_n3,
+                                                                               tmp_path, env):
+    import shutil
+
+    import zarr
+    from mspackings.workflows.report import completeness
+    store = tmp_path / "old"
+    shutil.copytree(explored_n3[0], store)
+    group = zarr.open_group(str(store), mode="r+", use_consolidated=False)
+    for name in ("saddle_states", "saddle_energy", "saddle_positions"):
+        del group["explore"][name]
+    e = dict(group.attrs["explore"])
+    e["n_saddles"] = e.pop("saddles_found")  # what /3 counted under that name
+    group.update_attributes({"explore": e, "format": "mspackings-catalog/3"})
+    cat = open_catalog(store)
+    c = completeness(cat)
+    assert c["saddles"] is None and c["saddles_found"] == e["n_saddles"] > 0
+    assert c["states"] == explored_n3[1].n_states and c["walk_closed"]
+    cli("campaign", str(store), "--min-trials", "64", "--max-trials", "64", "-q", env=env,
+        check=0)
+    again = open_catalog(store)
+    assert again.attrs["format"] == "mspackings-catalog/3" and again.attrs["trials_done"] == 64
+    assert "saddle_energy" not in group["explore"]
+
+
 def test_explore_refuses_a_vibrated_or_older_store_without_touching_it(tmp_path, env):
     import zarr
     from mspackings.enumerate import Vibrated
@@ -260,6 +304,7 @@ def test_explore_refuses_a_vibrated_or_older_store_without_touching_it(tmp_path,
     before = tree(store)
     proc = cli("explore", str(store), env=env)
     assert proc.returncode == 2 and FORMAT in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
     assert tree(store) == before
 
 
@@ -284,6 +329,26 @@ def test_kill_at_a_commit_point_then_resume_gives_the_same_store(explored_n3, tm
     assert killed.returncode == -9
     assert open_catalog(store).attrs["n_commits"] >= 1
     cli(*args, env=env, check=0)
+    assert_same_store(path, store)
+
+
+def test_a_kill_inside_the_saddle_stage_then_resume_gives_the_same_store(explored_n3, tmp_path,
+                                                                          env):
+    path, _ = explored_n3
+    args = ("--n", "3", "--width", "2.65", "--chunk", "16", "--commit-interval", "0", "-q")
+    upto_carry = tmp_path / "c"
+    cli("explore", str(upto_carry), *args, "--no-saddles", "--no-escape", "--no-gamma-star",
+        env=env, check=0)
+    # the walk's and the carry's commits and the last one: the full run's next commits are
+    # the saddle stage's, one a state searched from
+    c = open_catalog(upto_carry).attrs["n_commits"]
+    store = tmp_path / "k"
+    killed = cli("explore", str(store), *args, env={**env, "MSPACKINGS_KILL_AT": f"after-arrays:{c + 2}"})
+    assert killed.returncode == -9
+    e = open_catalog(store).attrs["explore"]
+    assert 0 < e["saddle_searched"] < open_catalog(path).attrs["n_states"]  # inside the stage
+    assert e["n_saddles"] > 0  # with saddle rows committed, and more written past them
+    cli("explore", str(store), *args, env=env, check=0)
     assert_same_store(path, store)
 
 

@@ -266,7 +266,7 @@ def test_every_image_of_a_vertex_has_its_key_and_distinct_vertices_mostly_do_not
                 positions, active = image_of(scene, v, perm, mirrored)
                 image = type(v)(positions, active, v.forces, v.kind, v.energy)
                 assert walker.key(image) == key
-        # not a constant: the key is what spreads vertices over buckets (and workers)
+        # not a constant: the key is what spreads vertices over buckets
         assert len(set(keys)) > 0.5 * len(keys)
 
 

@@ -130,7 +130,7 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
     chunk : int
         Edge traces per Dask task.
     commit_interval : float
-        Seconds between commits during the walk, at least.
+        Seconds between commits during the walk and the saddle and escape stages, at least.
     progress : callable, optional
         Called with a dict after merges: stage, vertices done, frontier, MS vertices, states,
         traces per second; once first with stage ``"start"`` and ``starting`` True.

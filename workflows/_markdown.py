@@ -15,9 +15,11 @@ def completeness_lines(c) -> list:
              f"- states: {c['states']}; explored {c['explored']}, sampled {c['sampled']}, "
              f"explored only {c['explored_only']}",
              "- saddle search " + ("closed (every state searched from)" if c["saddle_closed"]
-                                   else "NOT closed") + f": {c['saddles']} index-1 saddles "
-             f"joining {c['saddle_transitions']} pairs of states; the transition graph (moves "
-             f"and saddles) has {c['transition_components']} connected components",
+                                   else "NOT closed") + f": {c['saddles_found']} index-1 saddles "
+             + (f"found, {c['saddles']} transitions joining {c['saddle_transitions']} pairs of "
+                f"states; the transition graph (moves and saddles) has "
+                f"{c['transition_components']} connected components" if c["saddles"] is not None
+                else "found, not stored (a store of format /3)"),
              "- states reached, by source: " + ", ".join(
                  f"{name.replace('_', ' ')} {count}" for name, count in c["sources"].items()),
              "- the completeness claim rests on the walk's closure, the carry of every vertex and "

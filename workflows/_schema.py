@@ -166,7 +166,7 @@ ARRAYS = (
           "the soft state of a degenerate point, as `vertex_state`"),
     Array("explore", "saddle_states", "int32", ("P", 3), -9, "rows", 4,
           f"(the state searched from, the state each side descends to); {CARRIED_NOT_MS} a side "
-          f"that ends in no MS packing; one row per saddle up to equal energy"),
+          f"that ends in no MS packing; one row per pair of states and saddle energy"),
     Array("explore", "saddle_energy", "float64", ("P",), _NAN, "rows", 4,
           "U at the saddle (a barrier is this minus a side's energy)"),
     Array("explore", "saddle_positions", "float64", ("P", "N", 2), _NAN, "rows", 4,

@@ -196,6 +196,7 @@ def completeness(cat) -> dict:
     trials_outside = int(st["count"][sampled_only].sum()) if sampled_only else 0
     bound = _upper_95(trials)
     found = sources(cat)
+    arrays = cat.explore or {}
     graph = stored_transitions(cat)
     return {
         "walk_closed": bool(e.get("closed")), "vertices": int(e["n_vertices"]),
@@ -211,7 +212,10 @@ def completeness(cat) -> dict:
         "never_sampled_probability_below_95": bound,
         "missing_mass_below_95": bound if trials and not sampled_only else math.nan,
         "saddle_closed": int(e.get("saddle_searched", 0)) == int(cat.attrs["n_states"]),
-        "saddles": int(e.get("n_saddles", 0)),
+        # a store of format /3 counted the saddles found under "n_saddles" and stored none
+        "saddles": len(arrays["saddle_energy"]) if "saddle_energy" in arrays else None,
+        "saddles_found": int(e.get("saddles_found", 0 if "saddle_energy" in arrays
+                                   else e.get("n_saddles", 0))),
         "saddle_transitions": sum(1 for *_, n in graph.edges(data="saddles") if n),
         "transition_components": nx.number_connected_components(graph),
         "sources": {k: len(v) for k, v in found.items() if not k.endswith("_only")},

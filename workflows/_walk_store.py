@@ -15,18 +15,20 @@ __all__ = ["walk_rows", "restore_walk", "restore_saddles", "SaddleRows", "SAME_S
 
 _WALK_ARRAYS = tuple(a.name for a in ARRAYS if a.group == "explore")
 
-#: Two saddles that join the same two states are one when their energies agree to this,
-#: relative to the larger magnitude (floor 1). A search stops with every force below
-#: ``SADDLE_FORCE`` (1e-10), so one saddle found from two sides has its energy to about
-#: F^2 / lambda (below 1e-15), and a sum of 3N terms is rounded to about 1e-15 of it; distinct
-#: saddles of one pair of states at equal energy are images of each other under a swap of equal
-#: disks or the mirror, which the catalog counts as one transition.
+#: Two saddles that join the same two states are one transition when their energies agree to
+#: this (absolute, in eps; the states' energies are of order 0.01 to 1). One saddle found from
+#: its two sides was measured to agree in energy to 3e-17 at N = 5 (268 searches' saddles
+#: against the stored ones); 1e-12 leaves room for softer saddles, whose energy error F^2 /
+#: lambda grows as their softest curvature lambda falls. Distinct saddles of one pair at one
+#: energy are one transition too: images under a swap or the mirror, or points of a flat family
+#: (a disk free to slide along the floor), which the N = 5 saddles show at Delta R up to 0.5.
 SAME_SADDLE_ENERGY = 1e-12
 
 
 class SaddleRows:
-    """The distinct soft saddles of an exploration, in the order they were found: for each,
-    the state searched from, the states its two sides descend to, its energy and positions."""
+    """The soft saddles of an exploration, one per pair of states and energy (a transition), in
+    the order they were found: for each, the state searched from, the states its two sides
+    descend to, its energy and positions."""
 
     def __init__(self, states=(), energy=(), positions=()):
         self.states = [tuple(int(v) for v in row) for row in states]
@@ -43,8 +45,7 @@ class SaddleRows:
         """Add a saddle unless one between the same states has its energy; whether added."""
         row = (int(searched), int(sides[0]), int(sides[1]))
         known = self._energies.setdefault(_pair(row), [])
-        if any(abs(energy - u) <= SAME_SADDLE_ENERGY * max(1.0, abs(u), abs(energy))
-               for u in known):
+        if any(abs(energy - u) <= SAME_SADDLE_ENERGY for u in known):
             return False
         known.append(float(energy))
         self.states.append(row)

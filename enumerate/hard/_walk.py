@@ -22,7 +22,11 @@ from ._symmetry import matches, relabel, side_colours, vertex_key
 from ._tracer import Trace, trace_edge
 from ._vertex import vertex_from_positions
 
-__all__ = ["Edge", "DeadEnd", "Walk", "Walker", "walk"]
+__all__ = ["Edge", "DeadEnd", "Walk", "Walker", "walk", "SAME_ENERGY"]
+
+#: Two vertices are compared only when their energies agree to this: the energy is sum m_i y_i,
+#: and positions that match within MATCH_TOL give energies within about 1e-8 of each other.
+SAME_ENERGY = 1e-6
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,7 @@ class Walker:
         self._symmetries: list = []
         self._traced: list = []       # per vertex: constraint -> edge id or dead-end status
         self._buckets: dict = {}      # vertex key -> ids of the vertices with that key
+        self._by_energy: dict = {}    # energy // SAME_ENERGY -> ids
         self._colours = side_colours(scene, self.mirror)
         self.kind_counts = Counter()  # vertices found, by kind
 
@@ -136,9 +141,22 @@ class Walker:
     def find(self, vertex, key: int | None = None):
         """(id, table mapping its constraint indices to the stored vertex's), or None.
 
-        ``key``: the vertex's :meth:`key`, when known."""
-        for vid in self._buckets.get(self.key(vertex) if key is None else key, ()):
-            if abs(self.vertices[vid].energy - vertex.energy) > 1e-6:
+        ``key``: the vertex's :meth:`key`, when known. The vertices with its key are compared
+        first. Without a match there, those of nearly its energy are: one that matches in
+        positions but not in active set (a gap between ``GAP_TOL`` and ``MATCH_TOL`` at one of
+        the two) is found too, and the walk records the trace as a degenerate dead end."""
+        bucket = self._buckets.get(self.key(vertex) if key is None else key, ())
+        hit = self._first_match(vertex, bucket)
+        if hit is None:
+            level = math.floor(vertex.energy / SAME_ENERGY)
+            near = [vid for b in (level - 1, level, level + 1)
+                    for vid in self._by_energy.get(b, ()) if vid not in bucket]
+            hit = self._first_match(vertex, sorted(near))
+        return hit
+
+    def _first_match(self, vertex, ids):
+        for vid in ids:
+            if abs(self.vertices[vid].energy - vertex.energy) > SAME_ENERGY:
                 continue
             for perm, mirrored in matches(self.scene, self.vertices[vid].positions,
                                            vertex.positions, self.mirror):
@@ -153,6 +171,7 @@ class Walker:
                                  matches(self.scene, vertex.positions, vertex.positions, self.mirror)])
         self._traced.append({})
         self._buckets.setdefault(self.key(vertex) if key is None else key, []).append(vid)
+        self._by_energy.setdefault(math.floor(vertex.energy / SAME_ENERGY), []).append(vid)
         return vid
 
     def _mark(self, vid, k, outcome):
