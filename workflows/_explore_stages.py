@@ -183,11 +183,12 @@ class Exploration:
                         count += len(drops)
                         submitted += 1
                     future = self.job.client.submit(trace_task, self.scene_dict, self.ceiling,
-                                                    jobs, pure=False)
+                                                    self.mirror, jobs, pure=False)
                     in_flight[future] = [vid for vid, _, _ in jobs]
                 t = time.perf_counter()
                 while w.next_vertex in ahead:
-                    if not w.process(ahead.pop(w.next_vertex), max_vertices=max_vertices):
+                    traces, keys = ahead.pop(w.next_vertex)
+                    if not w.process(traces, max_vertices=max_vertices, keys=keys):
                         ok = False
                         break
                 self.client_seconds += time.perf_counter() - t
@@ -196,8 +197,8 @@ class Exploration:
                 done, _ = wait(list(in_flight), return_when="FIRST_COMPLETED")
                 for future in done:
                     in_flight.pop(future)
-                    for vid, traces in future.result():
-                        ahead[vid] = traces
+                    for vid, traces, keys in future.result():
+                        ahead[vid] = (traces, keys)
                 self._report("walk", rate.update(w.n_traces, time.perf_counter()))
                 self._maybe_commit()
         finally:

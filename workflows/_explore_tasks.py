@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from mspackings.enumerate import Scene
-from mspackings.enumerate.hard import deposit_hard, trace_edge, vertex_from_positions
+from mspackings.enumerate.hard import VertexKeys, deposit_hard, trace_edge, vertex_from_positions
 from mspackings.stability import escape_moves, saddles_of, soften, stiffness_threshold
 
 from ._batch import classify_packing
@@ -57,11 +57,17 @@ def default_seeds(scene: Scene, count: int = DEFAULT_SEEDS, ceiling: float | Non
 
 # --- tasks (plain arguments, run on workers) ---------------------------------------------
 
-def trace_task(scene: dict, ceiling: float, jobs) -> list:
-    """[(vertex id, {drop: Trace})] for jobs [(vertex id, Vertex, drops)]."""
+def trace_task(scene: dict, ceiling: float, mirror: bool, jobs) -> list:
+    """[(vertex id, {drop: Trace}, {drop: key of the trace's end vertex})] for jobs [(vertex
+    id, Vertex, drops)]: each end keyed where it is found, not on the client."""
     scene_obj = Scene.from_dict(scene)
-    return [(vid, {k: trace_edge(scene_obj, vertex, k, ceiling) for k in drops})
-            for vid, vertex, drops in jobs]
+    keys = VertexKeys(scene_obj, ceiling, mirror)
+    out = []
+    for vid, vertex, drops in jobs:
+        traces = {k: trace_edge(scene_obj, vertex, k, ceiling) for k in drops}
+        out.append((vid, traces, {k: keys(t.vertex) for k, t in traces.items()
+                                  if t.status == "vertex"}))
+    return out
 
 
 def carry_task(scene: dict, mirror: bool, jobs) -> list:

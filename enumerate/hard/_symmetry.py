@@ -5,12 +5,14 @@ share.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .._jit import jit
-from ._constraints import SIDES
+from ._constraints import SIDES, geometry
 
-__all__ = ["matches", "relabel", "vertex_key", "side_colours", "MATCH_TOL"]
+__all__ = ["matches", "relabel", "vertex_key", "side_colours", "VertexKeys", "MATCH_TOL"]
 
 #: Two configurations are one when every disk matches within this distance.
 MATCH_TOL = 1e-8
@@ -19,12 +21,27 @@ MATCH_TOL = 1e-8
 def relabel(geom, perm, mirrored):
     """Map constraint indices under disk ``i -> perm[i]`` and, if mirrored, the cell's walls
     under its mirror (``Scene.cell.mirror_walls``); the ceiling stays."""
-    n, table = geom.n, np.empty(geom.size, dtype=np.intp)
-    table[:geom.n_pairs] = geom.pair_index[perm[geom.i], perm[geom.j]]
-    swap = geom.scene.cell.mirror_walls
-    for side in range(len(SIDES)):
-        target = swap[side] if (mirrored and side < len(swap)) else side
-        table[geom.n_pairs + side * n + np.arange(n)] = geom.n_pairs + target * n + perm
+    return _relabel(geom.pair_index, geom.arrays.pi, geom.arrays.pj,
+                    np.asarray(perm, dtype=np.int64),
+                    _side_images(tuple(geom.scene.cell.mirror_walls), bool(mirrored)), geom.n,
+                    geom.n_pairs, geom.size)
+
+
+@functools.lru_cache(maxsize=None)
+def _side_images(mirror_walls: tuple, mirrored: bool) -> np.ndarray:
+    """Where each side of :data:`SIDES` goes: its mirror wall when mirrored, else itself."""
+    return np.array([mirror_walls[s] if (mirrored and s < len(mirror_walls)) else s
+                     for s in range(len(SIDES))], dtype=np.int64)
+
+
+@jit
+def _relabel(pair_index, pi, pj, perm, sides, n, n_pairs, size):
+    table = np.empty(size, dtype=np.intp)
+    for k in range(n_pairs):
+        table[k] = pair_index[perm[pi[k]], perm[pj[k]]]
+    for s in range(sides.shape[0]):
+        for d in range(n):
+            table[n_pairs + s * n + d] = n_pairs + sides[s] * n + perm[d]
     return table
 
 
@@ -90,6 +107,19 @@ def vertex_key(geom, active, colours) -> int:
     return int(_graph_key(np.asarray(active, dtype=np.int64), geom.n, geom.n_pairs,
                           geom.arrays.pi, geom.arrays.pj, geom.scene.species.astype(np.int64),
                           colours))
+
+
+class VertexKeys:
+    """The :func:`vertex_key` of a scene's vertices under one ceiling and mirror setting, as
+    ``keys(vertex)`` (the walk's, and its workers', so that a trace's end is keyed where it is
+    found)."""
+
+    def __init__(self, scene, ceiling: float | None = None, mirror: bool = True):
+        self.geometry = geometry(scene, ceiling)
+        self.colours = side_colours(scene, mirror)
+
+    def __call__(self, vertex) -> int:
+        return vertex_key(self.geometry, vertex.active, self.colours)
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .._scene import Scene
 from ._constraints import geometry
-from ._symmetry import matches, relabel, side_colours, vertex_key
+from ._symmetry import VertexKeys, matches, relabel
 from ._tracer import Trace, trace_edge
 from ._vertex import vertex_from_positions
 
@@ -101,6 +101,8 @@ class Walker:
         ``None`` gives :func:`default_ceiling`.
     mirror : bool
         Whether a configuration and its mirror image are one vertex.
+
+    ``key(vertex)`` is the walk's :class:`VertexKeys`.
     """
 
     def __init__(self, scene: Scene, ceiling: float | None = None, mirror: bool = True):
@@ -116,7 +118,7 @@ class Walker:
         self._traced: list = []       # per vertex: constraint -> edge id or dead-end status
         self._buckets: dict = {}      # vertex key -> ids of the vertices with that key
         self._by_energy: dict = {}    # energy // SAME_ENERGY -> ids
-        self._colours = side_colours(scene, self.mirror)
+        self.key = VertexKeys(scene, self.ceiling, self.mirror)
         self.kind_counts = Counter()  # vertices found, by kind
 
     @property
@@ -133,10 +135,6 @@ class Walker:
     def closed(self) -> bool:
         """Every edge of every vertex found is traced."""
         return self.next_vertex == len(self.vertices)
-
-    def key(self, vertex) -> int:
-        """The vertex's key (:func:`vertex_key`): equal for vertices equal up to symmetry."""
-        return vertex_key(self.geometry, vertex.active, self._colours)
 
     def find(self, vertex, key: int | None = None):
         """(id, table mapping its constraint indices to the stored vertex's), or None.
@@ -194,18 +192,20 @@ class Walker:
         traced = self._traced[vid]
         return [k for k in self.vertices[vid].active if k not in traced]
 
-    def process(self, traces=None, tracer=None, max_vertices: int | None = None) -> bool:
+    def process(self, traces=None, tracer=None, max_vertices: int | None = None,
+                keys=None) -> bool:
         """Process vertex ``next_vertex``: merge a trace of each of its untraced constraints.
 
         ``traces`` maps a constraint to a trace computed ahead (any order); missing ones are
         computed with ``tracer(scene, vertex, drop, ceiling)`` (default :func:`trace_edge`, the
-        compiled tracer; a test passes the NumPy oracle).
+        compiled tracer; a test passes the NumPy oracle). ``keys`` maps a constraint to the
+        key of its trace's end vertex (``self.key``), where computed ahead.
         Returns False, leaving the vertex unprocessed, when a new vertex would make more than
         ``max_vertices``; vertices found before that stay.
         """
         a = self.next_vertex
         tracer = tracer or trace_edge
-        traces = traces or {}
+        traces, keys = traces or {}, keys or {}
         for k in self.vertices[a].active:
             if k in self._traced[a]:
                 continue
@@ -213,17 +213,17 @@ class Walker:
             if trace is None:
                 trace = tracer(self.scene, self.vertices[a], k, self.ceiling)
             self.n_traces += 1
-            if not self._merge(a, k, trace, max_vertices):
+            if not self._merge(a, k, trace, max_vertices, keys.get(k)):
                 return False
         self.next_vertex = a + 1
         return True
 
-    def _merge(self, a, k, trace, max_vertices):
+    def _merge(self, a, k, trace, max_vertices, key=None):
         if trace.status != "vertex":
             self.dead_ends.append(DeadEnd(a, k, trace))
             self._mark(a, k, trace.status)
             return True
-        key = self.key(trace.vertex)
+        key = self.key(trace.vertex) if key is None else key
         hit = self.find(trace.vertex, key)
         if hit is None:
             if max_vertices is not None and len(self.vertices) >= max_vertices:
