@@ -28,8 +28,9 @@ def transition_graph(edges, vertex_state, n_states: int | None = None, *, saddle
     saddles only has ``moves`` 0). With ``state_energy``, each node has its ``energy`` and each
     edge ``barrier``, ``{s: saddle_energy - energy[s], t: ...}``, the height to climb from each
     end (from the packing whose energy is given: a state's rattler may rest higher in one
-    packing than in another, which lowers that barrier by the difference). A saddle with both sides in one state adds to that node's ``internal_saddles``; one
-    with a side in no state (negative) is left out.
+    packing than in another, which lowers that barrier by the difference). A saddle with both
+    sides in one state adds to that node's ``internal_saddles``; one with a side in no state
+    (negative) is left out.
 
     Parameters
     ----------

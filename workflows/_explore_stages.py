@@ -297,7 +297,7 @@ class Exploration:
         return hit
 
     def _saddles(self):
-        """The saddles next to every state (:func:`saddles_of`), each distinct one stored with
+        """The saddles next to every state (:func:`saddles_of`), one per transition stored with
         the states its sides reach: the catalog closed under saddle connections."""
         record = self.info.setdefault(FIRST_REACH["saddle"], [])
 

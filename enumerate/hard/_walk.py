@@ -2,7 +2,8 @@
 
 Vertices are found up to swaps of equal disks (and the mirror image, by default) with
 :mod:`._symmetry`: a look-up of the vertex's key, then a match of positions among the few
-vertices that share it; each edge is traced once, from either end, by :func:`._tracer.trace_edge`.
+vertices that share it. Each edge is traced once, from either end, by
+:func:`._tracer.trace_edge`.
 An edge ending where a further constraint is within ``GAP_TOL`` of closing ends at a
 *degenerate* point: it is recorded as a dead end and not walked on, as is a failed trace.
 """
@@ -139,7 +140,7 @@ class Walker:
     def find(self, vertex, key: int | None = None):
         """(id, table mapping its constraint indices to the stored vertex's), or None.
 
-        ``key``: the vertex's :meth:`key`, when known. The vertices with its key are compared
+        ``key``: the vertex's ``self.key(vertex)``, when known. The vertices with its key are compared
         first. Without a match there, those of nearly its energy are: one that matches in
         positions but not in active set (a gap between ``GAP_TOL`` and ``MATCH_TOL`` at one of
         the two) is found too, and the walk records the trace as a degenerate dead end."""
