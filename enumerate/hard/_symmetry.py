@@ -30,8 +30,10 @@ def relabel(geom, perm, mirrored):
 @functools.lru_cache(maxsize=None)
 def _side_images(mirror_walls: tuple, mirrored: bool) -> np.ndarray:
     """Where each side of :data:`SIDES` goes: its mirror wall when mirrored, else itself."""
-    return np.array([mirror_walls[s] if (mirrored and s < len(mirror_walls)) else s
-                     for s in range(len(SIDES))], dtype=np.int64)
+    images = np.array([mirror_walls[s] if (mirrored and s < len(mirror_walls)) else s
+                       for s in range(len(SIDES))], dtype=np.int64)
+    images.setflags(write=False)  # one cached array for every call
+    return images
 
 
 @jit

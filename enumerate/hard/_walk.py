@@ -142,8 +142,8 @@ class Walker:
 
         ``key``: the vertex's ``self.key(vertex)``, when known. The vertices with its key are compared
         first. Without a match there, those of nearly its energy are: one that matches in
-        positions but not in active set (a gap between ``GAP_TOL`` and ``MATCH_TOL`` at one of
-        the two) is found too, and the walk records the trace as a degenerate dead end."""
+        positions but not in active set (a gap between ``GAP_TOL`` and ``MATCH_TOL`` at one
+        of the two) is found too, and the walk records the trace as a degenerate dead end."""
         bucket = self._buckets.get(self.key(vertex) if key is None else key, ())
         hit = self._first_match(vertex, bucket)
         if hit is None:
