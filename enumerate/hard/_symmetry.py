@@ -9,6 +9,7 @@ import functools
 
 import numpy as np
 
+from .._arrays import sort_prefix
 from .._jit import jit
 from ._constraints import SIDES, geometry
 
@@ -139,18 +140,6 @@ def _fold(h, v):
 
 
 @jit
-def _sort_small(values, count):
-    """Insertion sort of ``values[:count]`` in place (a node has a handful of neighbours)."""
-    for i in range(1, count):
-        v = values[i]
-        j = i - 1
-        while j >= 0 and values[j] > v:
-            values[j + 1] = values[j]
-            j -= 1
-        values[j + 1] = v
-
-
-@jit
 def _graph_key(active, n, n_pairs, pi, pj, species, colours):
     m = n + colours.shape[0]  # disks, then one node per side
     degree = np.zeros(m + 1, dtype=np.int64)
@@ -183,13 +172,13 @@ def _graph_key(active, n, n_pairs, pi, pj, species, colours):
             count = start[v + 1] - start[v]
             for c in range(count):
                 around[c] = colour[adjacent[start[v] + c]]
-            _sort_small(around, count)
+            sort_prefix(around, count)
             h = _fold(colour[v], np.uint64(count))
             for c in range(count):
                 h = _fold(h, around[c])
             new[v] = h
         colour[:] = new
-    _sort_small(colour, m)
+    sort_prefix(colour, m)
     h = np.uint64(m)
     for v in range(m):
         h = _fold(h, colour[v])

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import sort_prefix
 from .._jit import jit
 from ._constraints import GAP_TOL, NEWTON_TOL, RANK_TOL, all_gaps, closing_rate, gap_rows, geometry
 from ._linalg import lu, lu_solve
@@ -94,13 +95,7 @@ def _with_added(keep, n_keep, added, rows):
     for a in range(n_keep):
         rows[a] = keep[a]
     rows[n_keep] = added
-    for a in range(1, n_keep + 1):
-        v = rows[a]
-        b = a - 1
-        while b >= 0 and rows[b] > v:
-            rows[b + 1] = rows[b]
-            b -= 1
-        rows[b + 1] = v
+    sort_prefix(rows, n_keep + 1)
 
 
 @jit
