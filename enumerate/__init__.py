@@ -24,7 +24,7 @@ from ._walls import Walls
 from ._eigen import symmetric_eigen, symmetric_eigenvalues
 from ._jit import cache_folder, compiled_before, jit
 from ._forcefield import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, zero_tolerance
-from ._kernels import kernels_for
+from ._kernels import BATCH_PARTS, kernels_for, precompile
 from ._model import (Params, pair_compliance, pair_energy, pair_force, pair_stiffness,
                      pair_stress, pair_touches, wall_compliance, wall_energy, wall_force,
                      wall_stiffness)
@@ -41,7 +41,7 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
-    "Params", "kernels_for", "jit", "compiled_before", "cache_folder",
+    "Params", "kernels_for", "precompile", "BATCH_PARTS", "jit", "compiled_before", "cache_folder",
     "symmetric_eigen", "symmetric_eigenvalues",
     "Boundary", "Walls", "BOUNDARIES", "register_boundary", "displacement",
     "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",

@@ -1,9 +1,10 @@
 """The one place that decides how kernels are compiled.
 
 Kernels compile lazily on first call, one variant per scene structure: what a deposition
-campaign needs takes about a minute on one core of a 2-core Xeon (54 s the batch kernel, 12 s
-the MS test). That cost is paid once per machine, not once per worker process, because the
-compiled code is cached on disk: in ``NUMBA_CACHE_DIR`` if set, else in
+campaign needs takes 23 s in one process on a 2-core Xeon (18 s the batch kernel, 5 s the MS
+test), which a campaign's first run shares between two workers
+(:func:`._kernels.precompile`). That cost is paid once per machine, not once per worker
+process, because the compiled code is cached on disk: in ``NUMBA_CACHE_DIR`` if set, else in
 ``~/.cache/mspackings/numba`` (never inside the installed package). ``MSPACKINGS_NUMBA_CACHE=0``
 turns the cache off.
 """

@@ -8,11 +8,22 @@ from __future__ import annotations
 import functools
 from types import SimpleNamespace
 
-from ._finish import _newton
+import numba
+import numpy as np
+
+from ._finish import _basin, _heads_to, _newton, _offsets, _settles
 from ._forcefield import (_conservative_forces, _contact_list, _forces, _hessian, _overlaps,
                           _potential_energy)
-from ._integrator import _deposit, _integrate, _vibrate
+from ._integrator import _advance, _deposit, _integrate, _mechanical_energy, _vibrate
 from ._jit import jit
+from ._start import _sample, acceptance_rate
+from ._stream import stream_for
+
+#: The batch kernel's costly parts that :func:`precompile` compiles on their own, so that a
+#: machine's first run can compile them on different workers at once: the Newton finish, the
+#: basin test of its point, a trial's start (the random stream and the sampler) and the
+#: dynamics between Newton tries (the Verlet steps, the energies and the settling test).
+BATCH_PARTS = ("newton", "basin", "start", "dynamics")
 
 
 @functools.cache
@@ -73,10 +84,38 @@ def kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> SimpleN
     def vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase):
         return _vibrate(pos, vel, p, dt, n_steps, amplitude, omega, phase, K, W, G, D)
 
+    # The batch's parts as the batch calls them (the same argument types, literals included),
+    # to be compiled by precompile and never called: the batch then finds them compiled, in
+    # memory or in the on-disk cache, and does not type them again.
+    @jit
+    def newton_part(pos, p, max_iter):
+        return _newton(pos, p, max_iter, False, K, W, G, D)
+
+    @jit
+    def basin_part(target, p):
+        return _basin(target, p, K, W, G, D)
+
+    @jit
+    def start_part(seed_words, trial, stream, p, height, max_attempts, pos):
+        stream_for(seed_words, trial, stream)
+        return _sample(stream, p.diam, K, p.cell, height, max_attempts, pos)
+
+    @jit
+    def dynamics_part(pos, vel, fc, ft, inv_m, p, dt, steps, stop_force, offset, lam, vec, lam0,
+                      size, root_stiff, root_free, sliding, room, reach):
+        _advance(pos, vel, fc, ft, inv_m, p, dt, steps, stop_force, K, W, G, D)
+        _potential_energy(pos, p, 0.0, K, W, G, D)
+        _mechanical_energy(pos, vel, p, 0.0, K, W, G, D)
+        _heads_to(_offsets(pos, pos, p, vec, offset), fc, p, lam, vec, lam0)
+        return _settles(offset, vel, p, dt, lam, vec, lam0, size, root_stiff, root_free, sliding,
+                        room, reach)
+
     return SimpleNamespace(forces=forces, vibrate=vibrate, conservative_forces=conservative_forces,
                            potential_energy=potential_energy, hessian=hessian, overlaps=overlaps,
                            contact_list=contact_list, newton=newton, integrate=integrate,
-                           deposit=deposit)
+                           deposit=deposit, parts={"newton": newton_part, "basin": basin_part,
+                                                   "start": start_part,
+                                                   "dynamics": dynamics_part})
 
 
 def kernels_for(scene) -> SimpleNamespace:
@@ -100,3 +139,38 @@ def kernels_for(scene) -> SimpleNamespace:
         :class:`~._model.Params` (``scene.params``).
     """
     return kernels(scene.cell.kernel_key, scene.has_walls, scene.has_gravity, scene.damping > 0.0)
+
+
+def precompile(scene, parts=BATCH_PARTS) -> None:
+    """Compile parts of a scene's batch kernel without running them (into the on-disk cache).
+
+    On a machine's first run the batch kernel (``kernels_for(scene).deposit``) takes most of
+    the compile: two workers that each compile a different part, and then the batch (which
+    finds the parts compiled), start trials sooner than two workers that each compile all of
+    it. The trials are the same bits either way: a part is the same function, typed as the
+    batch types it.
+
+    Parameters
+    ----------
+    scene : Scene
+    parts : iterable of str
+        Names from :data:`BATCH_PARTS`.
+    """
+    parts = tuple(parts)
+    unknown = [name for name in parts if name not in BATCH_PARTS]
+    if unknown:
+        raise ValueError(f"parts must be among {BATCH_PARTS}, got {unknown[0]!r}")
+    k = kernels_for(scene)
+    positions, params = numba.typeof(np.empty((1, 2))), numba.typeof(scene.params)
+    vector, flags = numba.typeof(np.empty(1)), numba.typeof(np.empty(1, dtype=np.bool_))
+    words = numba.typeof(np.empty(1, dtype=np.uint64))
+    number, count = numba.float64, numba.int64
+    types = {"newton": (positions, params, count), "basin": (positions, params),
+             "start": (words, count, words, params, number, count, positions),
+             "dynamics": (positions, positions, positions, positions, vector, params, number,
+                          count, number, vector, vector, positions, number, vector, vector,
+                          vector, flags, number, number)}
+    for name in parts:
+        k.parts[name].compile(types[name])
+        if name == "start":
+            acceptance_rate(scene)  # the sampler's Python form, which run_trials calls first

@@ -90,7 +90,7 @@ def test_two_equal_disks_leaning_on_opposite_walls():
     expected = np.array([[0.5, 0.5], [width - 0.5, 0.5 + dy]])
     f_pair = 1.0 / dy                           # B: f_pair * dy = m_B = 1
     by_hand = {("pair", 0, 1): f_pair, ("right", 1): f_pair * dx, ("left", 0): f_pair * dx,
-               ("floor", 0): 2.0}               # the floor carries both disks
+               ("bottom", 0): 2.0}               # the floor carries both disks
     walk_ = walk(scene, [seed_vertex(scene)], mirror=False)
     assert walk_.closed and not walk_.degenerate and not walk_.failed
     ms = walk_.ms
@@ -327,14 +327,14 @@ def test_deposition_gives_a_vertex(n, width, rng):
 def test_vertex_from_positions_polishes_and_refuses():
     scene = Scene(n=2, width=1.5, ratio=1.0)
     labels = constraint_labels(2)
-    active = [labels.index(k) for k in (("pair", 0, 1), ("left", 0), ("right", 1), ("floor", 0))]
+    active = [labels.index(k) for k in (("pair", 0, 1), ("left", 0), ("right", 1), ("bottom", 0))]
     v = vertex_from_positions(scene, [[0.51, 0.49], [0.98, 1.4]], active)
     np.testing.assert_allclose(v.positions, [[0.5, 0.5], [1.0, 0.5 + math.sqrt(0.75)]], atol=1e-13)
     assert v.kind == "ms"
     assert vertex_from_positions(scene, [[0.5, 0.5], [1.0, 1.4]], active[:3]) is None
     # left wall of both disks plus floor and pair: B sits on A at the wall, but the right wall
     # of A would need x = 1.0: inconsistent active set, Newton cannot solve it
-    bad = [labels.index(k) for k in (("left", 0), ("right", 0), ("floor", 0), ("floor", 1))]
+    bad = [labels.index(k) for k in (("left", 0), ("right", 0), ("bottom", 0), ("bottom", 1))]
     assert vertex_from_positions(scene, [[0.5, 0.5], [1.0, 0.5]], bad) is None
 
 

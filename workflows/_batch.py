@@ -7,14 +7,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mspackings.enumerate import Scene, Trials, Vibrated, run_chain, run_trials
+from mspackings.enumerate import Scene, Trials, Vibrated, precompile, run_chain, run_trials
 from mspackings.graphs import contacts_key
 from mspackings.stability import analyze, analyze_batch
 
+from ._catalog import compile_merge
 from ._registry import protocol_from_dict
 
 __all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part",
-           "join_parts"]
+           "join_parts", "DEPOSITION_COMPILE_SHARES"]
+
+
+def _compile_newton_and_merge(scene: Scene) -> None:
+    precompile(scene, ("newton", "dynamics"))
+    compile_merge(scene)
+
+
+def _compile_basin_start_and_ms_test(scene: Scene) -> None:
+    precompile(scene, ("basin", "start"))
+    analyze_batch(scene, np.empty((0, scene.n, 2)))  # an empty batch compiles, runs nothing
+
+
+#: A deposition campaign's compile in two shares of about equal cost, for two workers to run at
+#: once on a machine's first run (:attr:`._registry.ProtocolSpec.compile_shares`): the batch
+#: kernel's parts (:func:`mspackings.enumerate.precompile`), the MS test and the client's merge
+#: kernels (:func:`._catalog.compile_merge`), 8 to 9 s each on one core of the 2-core Xeon,
+#: where one process compiling all of it takes 25 s. Each worker then compiles the rest of the
+#: batch kernel, which finds the parts compiled, and the client reads the merge's kernels.
+DEPOSITION_COMPILE_SHARES = (_compile_newton_and_merge, _compile_basin_start_and_ms_test)
 
 
 @dataclass(frozen=True)

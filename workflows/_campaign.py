@@ -12,7 +12,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 
-from mspackings.enumerate import Scene
+from mspackings.enumerate import Scene, compiled_before
 
 from ._catalog import Catalog
 from ._plans import PlanArgs
@@ -213,6 +213,7 @@ def _loop(run: _Run) -> CampaignResult:
         unsaved = False
         try:
             if not run.done():
+                _compile_first(job)
                 queue.update(plan.submit())
                 for future in queue:
                     plan.receive(future)
@@ -259,6 +260,15 @@ def _loop(run: _Run) -> CampaignResult:
         elapsed, catalog.trials_done - first_trial, merge_seconds, commit_seconds,
         len(catalog.disagreements), len(catalog.violations),
         tuple(catalog.sampled_only()) if any(catalog.explored) else ())
+
+
+def _compile_first(job) -> None:
+    """On a machine's first campaign on the local cluster, the protocol's compile split over the
+    workers (its registry entry's ``compile_shares``) before any trial: the workers share the
+    machine's compile cache, so each share is compiled once and read by the others."""
+    shares = protocol_spec(job.target.protocol).compile_shares
+    if shares and job.local and job.workers >= 2 and not compiled_before():
+        job.on_workers([(share, job.target.scene) for share in shares])
 
 
 def _snapshot(catalog, rate, job, wall_before) -> dict:

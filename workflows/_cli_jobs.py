@@ -75,8 +75,8 @@ def _live_printer(quiet: bool, verbose: bool, line_of, urgent=lambda snap: False
         if snap.get("starting"):
             from mspackings.enumerate import cache_folder, compiled_before
             if not compiled_before():
-                sys.stderr.write(f"{PROG}: compiling the engine, once per machine (about a "
-                                 f"minute; kept in {cache_folder()})\n")
+                sys.stderr.write(f"{PROG}: compiling the engine, once per machine (about "
+                                 f"half a minute on 2 cores; kept in {cache_folder()})\n")
             return
         now = time.monotonic()
         line = line_of(snap)

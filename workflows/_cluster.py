@@ -12,15 +12,23 @@ __all__ = ["LocalClient", "connect"]
 
 class LocalClient:
     """A local Dask cluster of ``workers`` processes, one thread each (a context manager that
-    yields its client); BLAS is limited to one thread by the command line's environment."""
+    yields its client); BLAS is limited to one thread by the command line's environment.
+
+    The workers' statistical profiler is off: it feeds a dashboard this cluster does not serve,
+    and sampling the deep Python stacks of a first run's compile every 10 ms made that compile
+    1.2 times as long (2-core Xeon: 31 s against 25 s to a first batch of an N = 4 scene).
+    """
 
     def __init__(self, workers: int):
         self.workers = workers
 
     def __enter__(self):
+        import dask
         from distributed import Client, LocalCluster
-        self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                    dashboard_address=None, silence_logs=logging.ERROR)
+        with dask.config.set({"distributed.worker.profile.enabled": False}):  # for the workers
+            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                        processes=True, dashboard_address=None,
+                                        silence_logs=logging.ERROR)
         self.client = Client(self.cluster)
         return self.client
 

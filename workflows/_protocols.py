@@ -9,6 +9,7 @@ import re
 
 from mspackings.enumerate import Deposition, Vibrated
 
+from ._batch import DEPOSITION_COMPILE_SHARES
 from ._plans import BatchPlan, ChainPlan
 from ._registry import (PROTOCOLS, ProtocolSpec, campaign_protocols, protocol_from_dict,
                         protocol_spec, register)
@@ -58,5 +59,6 @@ def _vibrated_check(scene, settings):
     settings.stages(scene)
 
 
-register(ProtocolSpec(Deposition.name, Deposition, BatchPlan))
+register(ProtocolSpec(Deposition.name, Deposition, BatchPlan,
+                      compile_shares=DEPOSITION_COMPILE_SHARES))
 register(ProtocolSpec(Vibrated.name, Vibrated, ChainPlan, _vibrated_arrays, _vibrated_check))

@@ -38,6 +38,10 @@ class ProtocolSpec:
         commit from the plan's ``commit_rows``).
     check : callable
         ``check(scene, settings)`` raises ValueError for a scene the protocol cannot run.
+    compile_shares : tuple of callables
+        ``share(scene)``: the protocol's compiled kernels in shares that workers compile at
+        once, one share each, on a machine's first campaign (none: each worker compiles what
+        its first block needs).
     """
 
     name: str
@@ -45,6 +49,7 @@ class ProtocolSpec:
     plan: type | None = None
     arrays: object = field(default=lambda n, settings: {})
     check: object = field(default=lambda scene, settings: None)
+    compile_shares: tuple = ()
 
 
 #: The registered protocols by name.

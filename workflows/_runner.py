@@ -179,6 +179,9 @@ class Job:
         self.settings, self.target, self.client = settings, target, client
         self._stack = stack
         self.workers = max(1, len(client.scheduler_info().get("workers", {})))
+        #: whether the workers are the embedded local cluster's (they share this machine's
+        #: compile cache)
+        self.local = settings.client is None and settings.scheduler is None
         self.signals = Signals(settings.handle_signals, raise_when_idle)
         self.start = self.last_commit = time.perf_counter()
 
@@ -209,6 +212,18 @@ class Job:
             write()
         self.last_commit = time.perf_counter()
         return self.last_commit - t
+
+    def on_workers(self, tasks) -> list:
+        """Run ``tasks`` (``(function, *args)`` tuples) at once, each on a worker of its own,
+        and return their results (more tasks than workers: the first ``workers`` only)."""
+        from distributed import wait
+
+        workers = sorted(self.client.scheduler_info()["workers"])
+        futures = [self.client.submit(task[0], *task[1:], workers=[address], pure=False,
+                                      allow_other_workers=False)
+                   for task, address in zip(tasks, workers)]
+        wait(futures)
+        return [future.result() for future in futures]  # a task's error is raised here
 
     def report(self, snapshot: dict) -> None:
         """Pass a progress snapshot to the settings' callback, if any."""

@@ -7,7 +7,7 @@ The walls are the cell's (``Scene.cell.wall_planes``), so a boundary with plane 
 change here; a new kind of constraint is a new branch of :func:`gap_rows` and :func:`all_gaps`.
 
 Numbering: the pairs ``(0, 1), (0, 2), ..., (n-2, n-1)`` first, then the cell's walls in the
-order of ``wall_planes`` (left, right, floor for :class:`~.._walls.Walls`) and the artificial
+order of ``wall_planes`` (left, right, bottom for :class:`~.._walls.Walls`) and the artificial
 ceiling, each for disks ``0..n-1`` (:func:`constraint_labels`).
 """
 
@@ -21,6 +21,7 @@ import numpy as np
 
 from .._boundary import BOUNDARIES
 from .._jit import jit
+from .._walls import Walls
 
 __all__ = ["Constraints", "constraints", "constraint_labels", "default_ceiling", "geometry",
            "side_constraint", "SIDES", "GAP_TOL", "NEWTON_TOL", "RANK_TOL"]
@@ -33,9 +34,10 @@ NEWTON_TOL = 1e-12
 #: Rows of the Jacobian are unit vectors; a singular value below this ratio means lost rank.
 RANK_TOL = 1e-8
 
-#: The side constraints of each disk, in index order: the cell's plane walls in the order of
-#: ``wall_planes`` (the model's cell: left, right, floor), then the artificial ceiling.
-SIDES = ("left", "right", "floor", "ceiling")
+#: The side constraints of each disk, in index order: the cell's walls by the cell's own names,
+#: in the order of ``wall_planes`` (the model's cell: left, right, bottom), then the artificial
+#: ceiling.
+SIDES = Walls.walls + ("ceiling",)
 
 #: The constraints of one scene and ceiling as the compiled code reads them. Pair ``k`` joins
 #: disks ``pi[k] < pj[k]`` at contact distance ``contact[k]``; wall constraint ``w`` is
@@ -61,7 +63,7 @@ def constraint_labels(n: int) -> tuple:
     Examples
     --------
     >>> constraint_labels(2)
-    (('pair', 0, 1), ('left', 0), ('left', 1), ('right', 0), ('right', 1), ('floor', 0), ('floor', 1), ('ceiling', 0), ('ceiling', 1))
+    (('pair', 0, 1), ('left', 0), ('left', 1), ('right', 0), ('right', 1), ('bottom', 0), ('bottom', 1), ('ceiling', 0), ('ceiling', 1))
     """
     pairs = [("pair", i, j) for i in range(n) for j in range(i + 1, n)]
     sides = [(side, i) for side in SIDES for i in range(n)]

@@ -19,8 +19,9 @@ __all__ = ["correct", "tangent", "svd_null"]
 def correct(x, rows, n_rows, square, max_iter, newton_tol, cons, jac, res, work, piv, dx):
     """Newton (square) or minimum-norm Gauss-Newton onto ``g[rows] = 0``, in place on ``x``.
 
-    The iteration of the NumPy ``_vertex.newton``, on this module's LU and Cholesky. True when
-    converged; then ``jac[:n_rows]`` and ``res[:n_rows]`` hold the gradients and gaps at ``x``.
+    The square iteration is the NumPy ``_vertex.newton``'s, on this module's LU; the other is
+    minimum-norm Gauss-Newton on its Cholesky. True when converged; then ``jac[:n_rows]`` and
+    ``res[:n_rows]`` hold the gradients and gaps at ``x``.
     """
     dim = x.shape[0]
     for _ in range(max_iter):

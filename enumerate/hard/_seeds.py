@@ -52,7 +52,7 @@ def _deposit_one(geom, i, x0, placed, pos):
     scene, n = geom.scene, geom.n
     r = 0.5 * scene.diameters[i]
     x_low, x_high, y_low = scene.cell.centre_range(r)
-    left, right, floor = (side_constraint(n, side, i) for side in ("left", "right", "floor"))
+    left, right, floor = (side_constraint(n, side, i) for side in ("left", "right", "bottom"))
     reach = {j: r + 0.5 * scene.diameters[j] for j in placed}
     cx = x0
     for _ in range(4 * n + 8):

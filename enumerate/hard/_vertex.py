@@ -100,20 +100,23 @@ def degenerate_reason(gaps, rows) -> str:
     return f"also within {GAP_TOL:g}: {near}" if near else "singular Jacobian at the vertex"
 
 
-def newton(geom, x, rows, square, max_iter):
-    """Newton (square) or minimum-norm Gauss-Newton onto ``g[rows] = 0``; (x, gaps, jac) or None."""
+def newton(geom, x, rows, max_iter):
+    """Newton's method for the square system ``g[rows] = 0`` (``2n`` rows); (x, gaps, jac) or
+    None.
+
+    Seeds and vertices near a packing are solved here, in NumPy; the tracer solves the vertex
+    at an edge's end with :func:`._projection.correct`, the same iteration on the tracer's own
+    LU. The two round differently, so solving seeds with the tracer's would change the last
+    bits of every seed and, through the edges traced from them, of every explored vertex.
+    """
     x = x.copy()
     for _ in range(max_iter):
         gaps, jac = geom.evaluate(x)
         residual = gaps[rows]
         if np.abs(residual).max() < NEWTON_TOL:
             return x, gaps, jac
-        j_rows = jac[rows]
         try:
-            if square:
-                dx = np.linalg.solve(j_rows, residual)
-            else:
-                dx = j_rows.T @ np.linalg.solve(j_rows @ j_rows.T, residual)
+            dx = np.linalg.solve(jac[rows], residual)
         except np.linalg.LinAlgError:
             return None
         norm = np.linalg.norm(dx)
@@ -134,5 +137,5 @@ def vertex_from_positions(scene, positions, active, ceiling: float | None = None
     rows = sorted(int(k) for k in active)
     if len(set(rows)) != 2 * scene.n:
         return None
-    solved = newton(geom, np.asarray(positions, dtype=float).ravel(), rows, True, 50)
+    solved = newton(geom, np.asarray(positions, dtype=float).ravel(), rows, 50)
     return None if solved is None else make_vertex(geom, solved[0], rows, *solved[1:])

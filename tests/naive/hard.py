@@ -27,7 +27,7 @@ def hard_gaps(scene, positions, ceiling):
             out.append(p[i, 0] - 0.5 * d[i])
         elif kind == "right":
             out.append(scene.width - p[i, 0] - 0.5 * d[i])
-        elif kind == "floor":
+        elif kind == "bottom":
             out.append(p[i, 1] - 0.5 * d[i])
         else:
             out.append(ceiling - p[i, 1] - 0.5 * d[i])
@@ -88,8 +88,8 @@ def hard_jacobian(scene, positions):
             u = (p[i] - p[j]) / math.dist(p[i], p[j])
             row[2 * i:2 * i + 2], row[2 * j:2 * j + 2] = u, -u
         else:
-            axis = label[0] in ("floor", "ceiling")
-            row[2 * i + axis] = 1.0 if label[0] in ("left", "floor") else -1.0
+            axis = label[0] in ("bottom", "ceiling")
+            row[2 * i + axis] = 1.0 if label[0] in ("left", "bottom") else -1.0
         rows.append(row)
     return np.array(rows)
 
@@ -107,7 +107,7 @@ def brute_force_vertices(scene, starts, rng):
         named = [labels[k] for k in subset]
         touched = [sum(i in lab[1:] for lab in named) for i in range(n)]
         if min(touched) < 2 or any((a, i) in named and (b, i) in named
-                                   for i in range(n) for a, b in (("left", "right"), ("floor", "ceiling"))):
+                                   for i in range(n) for a, b in (("left", "right"), ("bottom", "ceiling"))):
             continue                        # a disk held by < 2 constraints, or width/height = d
         rows = list(subset)
         for _ in range(starts):
@@ -132,6 +132,31 @@ def brute_force_vertices(scene, starts, rng):
     return found
 
 
+
+def gauss_newton(geom, x, rows, square, max_iter):
+    """Newton (square) or minimum-norm Gauss-Newton onto ``g[rows] = 0``; (x, gaps, jac) or
+    None: the NumPy tracer's corrector, written from its definition (the package's tolerance)."""
+    from mspackings.enumerate.hard._constraints import NEWTON_TOL
+    x = x.copy()
+    for _ in range(max_iter):
+        gaps, jac = geom.evaluate(x)
+        residual = gaps[rows]
+        if np.abs(residual).max() < NEWTON_TOL:
+            return x, gaps, jac
+        j_rows = jac[rows]
+        try:
+            if square:
+                dx = np.linalg.solve(j_rows, residual)
+            else:
+                dx = j_rows.T @ np.linalg.solve(j_rows @ j_rows.T, residual)
+        except np.linalg.LinAlgError:
+            return None
+        norm = np.linalg.norm(dx)
+        if not np.isfinite(norm):
+            return None
+        x -= dx if norm < 0.5 else dx * (0.5 / norm)
+    return None
+
 def numpy_trace_edge(scene, vertex, drop, ceiling=None):
     """The edge tracer's rules in plain NumPy: the oracle of the compiled tracer.
 
@@ -145,7 +170,7 @@ def numpy_trace_edge(scene, vertex, drop, ceiling=None):
     from mspackings.enumerate.hard._constraints import GAP_TOL, RANK_TOL, geometry
     from mspackings.enumerate.hard._tracer import (BISECT_TOL, MAX_STEPS, STEP_FLOOR, STEP_MAX,
                                                    STEP_MIN, STEP_START, Trace)
-    from mspackings.enumerate.hard._vertex import degenerate_reason, make_vertex, newton
+    from mspackings.enumerate.hard._vertex import degenerate_reason, make_vertex
 
     def unit_tangent(jac_rows):
         _, sv, vt = np.linalg.svd(jac_rows)
@@ -173,7 +198,7 @@ def numpy_trace_edge(scene, vertex, drop, ceiling=None):
         closing = slopes < 0
         cap = np.inf if not closing.any() else max(STEP_FLOOR, gaps[watched][closing].min() / math.sqrt(2))
         h = min(step, cap)
-        solved = newton(geom, x + h * t, keep, False, 8)
+        solved = gauss_newton(geom, x + h * t, keep, False, 8)
         if solved is not None:
             t_new = unit_tangent(solved[2][keep])
             if t_new is None:
@@ -192,7 +217,7 @@ def numpy_trace_edge(scene, vertex, drop, ceiling=None):
         low, high, x_high, gaps_high = 0.0, h, solved[0], solved[1]
         while high - low > BISECT_TOL:
             mid = 0.5 * (low + high)
-            middle = newton(geom, x + mid * t, keep, False, 8)
+            middle = gauss_newton(geom, x + mid * t, keep, False, 8)
             if middle is None:
                 return end("failed", "corrector failed in bisection", x, steps=n_steps)
             if (middle[1][watched] < 0).any():
@@ -204,7 +229,7 @@ def numpy_trace_edge(scene, vertex, drop, ceiling=None):
         candidates = candidates[np.argsort(gaps_high[candidates])]
         for added in candidates:
             rows = sorted(keep + [int(added)])
-            solved = newton(geom, x_high, rows, True, 30)
+            solved = gauss_newton(geom, x_high, rows, True, 30)
             if solved is None or solved[1].min() < -GAP_TOL:
                 continue
             found = make_vertex(geom, solved[0], rows, solved[1], solved[2])
