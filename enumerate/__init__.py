@@ -14,7 +14,8 @@ the kernels' parameter bundle :class:`Params` (``Scene.params``), the compiled k
 :data:`BOUNDARIES`, :func:`register_boundary` and the compiled :func:`displacement` it
 dispatches, the model's boundary :class:`Walls`
 (``Scene.cell``), and the project's compiler settings :func:`jit` with its on-disk cache
-(:func:`compiled_before`, :func:`cache_folder`). The compiled force field that kernels of the
+(:func:`compiled_before`, :func:`cache_folder`, :func:`cache_enabled`; :func:`precompile`
+compiles parts of the batch kernel ahead). The compiled force field that kernels of the
 higher layers call is :mod:`mspackings.enumerate.compiled`.
 """
 
@@ -22,7 +23,7 @@ from ._boundary import BOUNDARIES, Boundary, displacement
 from ._boundary import register as register_boundary
 from ._walls import Walls
 from ._eigen import symmetric_eigen, symmetric_eigenvalues
-from ._jit import cache_folder, compiled_before, jit
+from ._jit import cache_enabled, cache_folder, compiled_before, jit
 from ._forcefield import ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, zero_tolerance
 from ._kernels import BATCH_PARTS, kernels_for, precompile
 from ._model import (Params, pair_compliance, pair_energy, pair_force, pair_stiffness,
@@ -41,7 +42,8 @@ __all__ = [
     "Deposition", "Relaxed", "Trials", "relax", "minimize", "run_trials", "time_step",
     "TimeStepError", "TIME_STEP_FRACTION",
     "zero_tolerance", "ZERO_TOLERANCE_GAMMA", "ZERO_TOLERANCE_EPS",
-    "Params", "kernels_for", "precompile", "BATCH_PARTS", "jit", "compiled_before", "cache_folder",
+    "Params", "kernels_for", "precompile", "BATCH_PARTS", "jit", "compiled_before",
+    "cache_folder", "cache_enabled",
     "symmetric_eigen", "symmetric_eigenvalues",
     "Boundary", "Walls", "BOUNDARIES", "register_boundary", "displacement",
     "pair_touches", "pair_energy", "pair_force", "pair_stiffness", "pair_stress", "pair_compliance",

@@ -1,8 +1,8 @@
 """The one place that decides how kernels are compiled.
 
 Kernels compile lazily on first call, one variant per scene structure: what a deposition
-campaign needs takes 23 s in one process on a 2-core Xeon (18 s the batch kernel, 5 s the MS
-test), which a campaign's first run shares between two workers
+campaign needs takes 23 s in one process on a 2-core AMD EPYC (18 s the batch kernel, 5 s the
+MS test), which a campaign's first run shares between two workers
 (:func:`._kernels.precompile`). That cost is paid once per machine, not once per worker
 process, because the compiled code is cached on disk: in ``NUMBA_CACHE_DIR`` if set, else in
 ``~/.cache/mspackings/numba`` (never inside the installed package). ``MSPACKINGS_NUMBA_CACHE=0``
@@ -66,11 +66,17 @@ def jit_borrowing(function):
     return numba.njit(cache=CACHE, error_model=ERROR_MODEL, _nrt=False)(function)
 
 
+def cache_enabled() -> bool:
+    """Whether compiled kernels are kept on disk (so that one process reads what another
+    compiled)."""
+    return CACHE and bool(numba.config.CACHE_DIR)
+
+
 def compiled_before() -> bool:
     """Whether the on-disk cache holds a compiled deposition batch (:func:`._kernels.kernels`'s
-    ``deposit``) of some scene structure: False on a machine's first run, which then spends
-    most of a minute compiling before its first trial."""
-    if not CACHE or not numba.config.CACHE_DIR:
+    ``deposit``) of some scene structure: False on a machine's first run, which then compiles
+    for about half a minute before its first trial."""
+    if not cache_enabled():
         return False
     return any(Path(numba.config.CACHE_DIR).glob("*/_kernels.kernels.locals.deposit-*.nbi"))
 

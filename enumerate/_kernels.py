@@ -136,7 +136,8 @@ def kernels_for(scene) -> SimpleNamespace:
         p, height, max_attempts, dt, max_steps, newton_force, check_every, newton_every,
         newton_iter, positions, converged, max_force, steps)`` (a batch of trials, :func:`_deposit`) and ``vibrate(pos,
         vel, p, dt, n_steps, amplitude, omega, phase)``, where ``p`` is the scene's
-        :class:`~._model.Params` (``scene.params``).
+        :class:`~._model.Params` (``scene.params``); ``parts``, the batch's parts by name, to be
+        compiled by :func:`precompile` and never called.
     """
     return kernels(scene.cell.kernel_key, scene.has_walls, scene.has_gravity, scene.damping > 0.0)
 
@@ -150,11 +151,19 @@ def precompile(scene, parts=BATCH_PARTS) -> None:
     it. The trials are the same bits either way: a part is the same function, typed as the
     batch types it.
 
+    The start part also runs the seeded pilot of :func:`._start.acceptance_rate`, as the first
+    batch does, which compiles the pilot's sampler.
+
     Parameters
     ----------
     scene : Scene
-    parts : iterable of str
-        Names from :data:`BATCH_PARTS`.
+    parts : iterable of str, optional
+        Names from :data:`BATCH_PARTS` (default all).
+
+    Raises
+    ------
+    ValueError
+        For a name that is not in :data:`BATCH_PARTS`.
     """
     parts = tuple(parts)
     unknown = [name for name in parts if name not in BATCH_PARTS]

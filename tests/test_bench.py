@@ -15,6 +15,7 @@ def collect():
     return lines, lambda *a: lines.append(" ".join(str(x) for x in a))
 
 
+@pytest.mark.slow  # every scene of the speed table, each run
 def test_speed_table_has_every_scene():
     lines, say = collect()
     ratios = bench.speed(trials=20, repeats=1, say=say)

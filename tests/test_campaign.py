@@ -197,7 +197,9 @@ def test_an_external_scheduler_gives_the_same_catalog(reference, tmp_path, env):
     assert_same_catalog(path, tmp_path / "ext")
 
 
-@pytest.mark.parametrize("point", ["before-arrays", "after-arrays", "after-attrs"])
+@pytest.mark.parametrize("point", [
+    pytest.param("before-arrays", marks=pytest.mark.slow), "after-arrays",
+    pytest.param("after-attrs", marks=pytest.mark.slow)])
 def test_kill_at_a_commit_point_then_resume_gives_the_same_catalog(reference, tmp_path, env, point):
     path, _ = reference
     store = tmp_path / "k"
@@ -212,6 +214,7 @@ def test_kill_at_a_commit_point_then_resume_gives_the_same_catalog(reference, tm
     assert_same_catalog(path, store)
 
 
+@pytest.mark.slow  # many kills and resumes
 def test_kill_9_at_random_moments_loses_nothing_committed(reference, tmp_path, env):
     path, _ = reference
     store = tmp_path / "r"

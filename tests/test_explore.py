@@ -205,6 +205,7 @@ def test_stored_saddles_are_index_1_points_above_the_states_they_join(explored_n
             assert data["barrier"][a] == data["saddle_energy"] - graph.nodes[a]["energy"]
 
 
+@pytest.mark.slow  # a walk on a cluster
 def test_keys_from_the_trace_task_are_the_walkers_and_give_the_same_walk():
     from mspackings.enumerate.hard import Walker, seed_vertex, walk
     from mspackings.workflows._explore_tasks import trace_task
@@ -351,6 +352,7 @@ def test_kill_at_a_commit_point_then_resume_gives_the_same_store(explored_n3, tm
     assert_same_store(path, store)
 
 
+@pytest.mark.slow  # a kill and a resume
 def test_a_kill_inside_the_saddle_stage_then_resume_gives_the_same_store(explored_n3, tmp_path,
                                                                           env):
     path, _ = explored_n3
@@ -371,6 +373,7 @@ def test_a_kill_inside_the_saddle_stage_then_resume_gives_the_same_store(explore
     assert_same_store(path, store)
 
 
+@pytest.mark.slow  # many kills and resumes
 def test_kill_9_at_random_moments_loses_nothing_committed(explored_n3, tmp_path, env):
     path, _ = explored_n3
     store = tmp_path / "r"

@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from mspackings.enumerate import BATCH_PARTS, Deposition, Scene, Vibrated, precompile, run_trials
+from mspackings.enumerate import Deposition, Scene, Vibrated, precompile, run_trials
 from mspackings.workflows import _campaign
 from mspackings.workflows._protocols import protocol_spec
 from mspackings.workflows._runner import Job
@@ -39,11 +39,36 @@ def test_the_compile_is_shared_only_where_it_helps(monkeypatch, local, workers, 
     job = SimpleNamespace(local=local, workers=workers, target=SimpleNamespace(
         protocol=protocol, scene=scene), on_workers=calls.append)
     monkeypatch.setattr(_campaign, "compiled_before", lambda: compiled)
+    monkeypatch.setattr(_campaign, "cache_enabled", lambda: True)
     _campaign._compile_first(job)
     shares = protocol_spec(protocol).compile_shares
-    assert calls == ([[(share, scene) for share in shares]] if split else [])
+    assert calls == ([[(share, scene.to_dict()) for share in shares]] if split else [])
     if split:
         assert len(shares) == 2
+
+
+def test_no_shared_compile_without_the_disk_cache_and_a_failed_share_is_left_to_the_batches(
+        monkeypatch):
+    job = SimpleNamespace(local=True, workers=2, target=SimpleNamespace(
+        protocol=Deposition(), scene=Scene(n=3, width=2.65)))
+    monkeypatch.setattr(_campaign, "compiled_before", lambda: False)
+    calls = []
+    job.on_workers = calls.append
+    monkeypatch.setattr(_campaign, "cache_enabled", lambda: False)  # nothing a worker could read
+    _campaign._compile_first(job)
+    assert calls == []
+
+    def fail(tasks):
+        raise RuntimeError("a share failed")
+    job.on_workers = fail
+    monkeypatch.setattr(_campaign, "cache_enabled", lambda: True)
+    _campaign._compile_first(job)  # no error: only a speed-up
+
+    def interrupted(tasks):
+        raise _campaign.Interrupted
+    job.on_workers = interrupted
+    with pytest.raises(_campaign.Interrupted):
+        _campaign._compile_first(job)
 
 
 @pytest.mark.slow
@@ -68,7 +93,8 @@ def test_the_batch_kernel_finds_its_precompiled_parts(env):
         after = {name: list(f.signatures) for name, f in functions.items()}
         assert all(len(s) == 1 for s in before.values()), before
         assert after == before, {k: v for k, v in after.items() if v != before[k]}
-        np.save("positions.npy", trials.positions)
+        np.savez("trials.npz", positions=trials.positions, converged=trials.converged,
+                 max_force=trials.max_force, steps=trials.steps)
     """)
     cwd = env["NUMBA_CACHE_DIR"] + "-first-run"
     os.makedirs(cwd, exist_ok=True)
@@ -76,6 +102,7 @@ def test_the_batch_kernel_finds_its_precompiled_parts(env):
     proc = subprocess.run([sys.executable, "-c", code], env=run_env, cwd=cwd,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert len(BATCH_PARTS) == 4
-    np.testing.assert_array_equal(np.load(os.path.join(cwd, "positions.npy")),
-                                  run_trials(Scene(n=4, width=2.65), 3, range(6)).positions)
+    here = run_trials(Scene(n=4, width=2.65), 3, range(6))
+    with np.load(os.path.join(cwd, "trials.npz")) as there:
+        for name in ("positions", "converged", "max_force", "steps"):
+            np.testing.assert_array_equal(there[name], getattr(here, name), err_msg=name)

@@ -23,7 +23,7 @@ import pytest
 from mspackings.enumerate import Scene
 from mspackings.enumerate.hard import Trace, Vertex, seed_vertex, vertex_from_positions, walk
 from mspackings.enumerate.hard import trace_edge as trace_edge_compiled
-from mspackings.enumerate.hard._constraints import RANK_TOL, geometry
+from mspackings.enumerate.hard._constraints import GAP_TOL, NEWTON_TOL, RANK_TOL, geometry
 from mspackings.enumerate.hard._tracer import (FAILED, MAX_STEPS, RANK_SUSPECT, SETTINGS,
                                                USED_BISECTION, USED_SVD, trace_with_flags)
 
@@ -37,6 +37,11 @@ def _trace(scene, vertex, drop, ceiling=None, **switches):
 POS_TOL = 1e-9
 FORCE_RTOL = 1e-9
 LENGTH_RTOL = 1e-6          # when the step sequences agree (we see 1e-8)
+#: How far the two tracers' ends at a degenerate point may lie apart, per coordinate: both bisect
+#: the edge to BISECT_TOL (1e-12) of arc length and project with Newton, which is only linearly
+#: convergent at a singular point and stops on residuals of NEWTON_TOL (1e-12), where a residual
+#: quadratic in the offset leaves up to its square root
+DEGENERATE_END_ATOL = math.sqrt(NEWTON_TOL)
 DEGENERATE_REASONS = ("also within", "singular Jacobian at the vertex",
                       "no single closing constraint")
 
@@ -190,7 +195,8 @@ def test_degenerate_ends_end_as_the_numpy_tracer_does():
     stack = vertex_from_positions(scene, [[0.5, 0.5], [0.5, 1.5]], [0, 1, 2, 5])
     walk_ = walk(scene, [stack], mirror=False)
     assert walk_.degenerate
-    n_degenerate = reason_differs = 0
+    geom = geometry(scene, walk_.ceiling)
+    n_degenerate = 0
     for v in walk_.vertices:
         for k in v.active:
             a = trace_edge(scene, v, k, walk_.ceiling)
@@ -202,16 +208,21 @@ def test_degenerate_ends_end_as_the_numpy_tracer_does():
                 continue
             n_degenerate += 1
             assert flags & USED_BISECTION        # never settled by the secant fast path
-            np.testing.assert_allclose(b.positions, a.positions, atol=1e-7)
+            np.testing.assert_allclose(b.positions, a.positions, atol=DEGENERATE_END_ATOL)
             if b.reason != a.reason:
                 # the end is singular (the side-by-side pair): Newton converges only linearly
                 # there, so whether a tangent gap lands just inside GAP_TOL ("also within") or
-                # just outside ("singular Jacobian") is decided by rounding, in either tracer
-                reason_differs += 1
+                # just outside ("singular Jacobian") is decided by rounding, in either tracer.
+                # A gap's gradient has length sqrt 2 at most and the ends lie within
+                # sqrt(2n) DEGENERATE_END_ATOL, which bounds how far the two ends' gaps differ:
+                # the reasons may differ only where a gap that is not closed lies that close to
+                # GAP_TOL
                 assert a.reason.startswith(DEGENERATE_REASONS)
                 assert b.reason.startswith(DEGENERATE_REASONS)
+                gaps = np.abs(geom.evaluate(a.positions.ravel())[0])
+                assert np.abs(gaps[gaps > NEWTON_TOL] - GAP_TOL).min() \
+                    <= math.sqrt(2) * math.sqrt(2 * scene.n) * DEGENERATE_END_ATOL
     assert n_degenerate >= len(walk_.degenerate) // 2 > 0
-    assert reason_differs <= 2
 
 
 def test_an_ill_conditioned_vertex_is_traced_without_crashing():

@@ -5,6 +5,7 @@ import json
 import os
 
 import numpy as np
+import pytest
 
 from mspackings.enumerate import Scene, Vibrated, run_vibrated
 from mspackings.stability import analyze
@@ -58,6 +59,7 @@ def test_vibrated_cli_requires_and_keeps_its_settings(tmp_path):
     assert json.loads(proc.stdout)["trials_done"] == 10
 
 
+@pytest.mark.slow  # a kill and a resume
 def test_vibrated_kill_between_arrays_and_attributes_then_resume(tmp_path):
     # the chain packings are stored per commit: a kill after the arrays but before the
     # attributes leaves a newer row that the resume must not use

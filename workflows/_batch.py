@@ -8,33 +8,50 @@ from dataclasses import dataclass
 import numpy as np
 
 from mspackings.enumerate import Scene, Trials, Vibrated, precompile, run_chain, run_trials
-from mspackings.graphs import contacts_key
-from mspackings.stability import analyze, analyze_batch
+from mspackings.graphs import contacts_key, distance_from, paired_distances
+from mspackings.stability import SpectrumIndex, analyze, analyze_batch
 
-from ._catalog import compile_merge
 from ._registry import protocol_from_dict
 
 __all__ = ["BatchResult", "run_batch", "classify_packing", "ChainPart", "run_chain_part",
            "join_parts", "DEPOSITION_COMPILE_SHARES"]
 
 
-def _compile_newton_and_merge(scene: Scene) -> None:
+def _compile_merge(scene: Scene) -> None:
+    """Compile what the client's merge runs (the spectral look-up and Delta R) on made-up
+    packings, so that the client reads it from the on-disk cache at its first merge instead
+    of compiling it while the workers wait."""
+    rng = np.random.default_rng(0)
+    a, b = rng.random((2, 1, scene.n, 2))
+    rattlers = np.zeros((1, scene.n), dtype=bool)
+    index = SpectrumIndex()
+    index.add(np.arange(1.0, 2 * scene.n + 1))
+    index.find(np.arange(1.0, 2 * scene.n + 1))
+    paired_distances(scene, a, b, rattlers, rattlers)
+    distance_from(scene, a[0], rattlers_a=rattlers[0])(b[0], rattlers[0])
+
+
+def _compile_newton_dynamics_and_merge(scene: dict) -> None:
+    scene = Scene.from_dict(scene)  # as a batch rebuilds it, so the parts' types are the batch's
     precompile(scene, ("newton", "dynamics"))
-    compile_merge(scene)
+    _compile_merge(scene)
 
 
-def _compile_basin_start_and_ms_test(scene: Scene) -> None:
+def _compile_basin_start_and_ms_test(scene: dict) -> None:
+    scene = Scene.from_dict(scene)
     precompile(scene, ("basin", "start"))
     analyze_batch(scene, np.empty((0, scene.n, 2)))  # an empty batch compiles, runs nothing
 
 
-#: A deposition campaign's compile in two shares of about equal cost, for two workers to run at
-#: once on a machine's first run (:attr:`._registry.ProtocolSpec.compile_shares`): the batch
-#: kernel's parts (:func:`mspackings.enumerate.precompile`), the MS test and the client's merge
-#: kernels (:func:`._catalog.compile_merge`), 8 to 9 s each on one core of the 2-core Xeon,
-#: where one process compiling all of it takes 25 s. Each worker then compiles the rest of the
-#: batch kernel, which finds the parts compiled, and the client reads the merge's kernels.
-DEPOSITION_COMPILE_SHARES = (_compile_newton_and_merge, _compile_basin_start_and_ms_test)
+#: A deposition campaign's compile in two shares, for two workers to run at once on a machine's
+#: first run (:attr:`._registry.ProtocolSpec.compile_shares`): the batch kernel's parts
+#: (:func:`mspackings.enumerate.precompile`), the MS test and the client's merge kernels. On the
+#: 2-core EPYC the shares take 12 s and 15 s in a process of their own (they overlap: the force
+#: field, the Hessian and the eigensolver are in both), where one process compiling the batch
+#: kernel and the MS test takes 23 s. Each worker then compiles the rest of the batch kernel,
+#: which finds the parts compiled (5 s), and the client reads the merge's kernels.
+DEPOSITION_COMPILE_SHARES = (_compile_newton_dynamics_and_merge,
+                             _compile_basin_start_and_ms_test)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 
-from mspackings.enumerate import Scene, compiled_before
+from mspackings.enumerate import Scene, cache_enabled, compiled_before
 
 from ._catalog import Catalog
 from ._plans import PlanArgs
@@ -214,6 +214,8 @@ def _loop(run: _Run) -> CampaignResult:
         try:
             if not run.done():
                 _compile_first(job)
+                if signals:
+                    raise Interrupted
                 queue.update(plan.submit())
                 for future in queue:
                     plan.receive(future)
@@ -265,10 +267,22 @@ def _loop(run: _Run) -> CampaignResult:
 def _compile_first(job) -> None:
     """On a machine's first campaign on the local cluster, the protocol's compile split over the
     workers (its registry entry's ``compile_shares``) before any trial: the workers share the
-    machine's compile cache, so each share is compiled once and read by the others."""
+    machine's compile cache, so each share is compiled once and read by the others.
+
+    Only a speed-up: a share that fails leaves its part to the first batches (which raise any
+    error that is real), and a worker lost in a share hands it to the other.
+    """
     shares = protocol_spec(job.target.protocol).compile_shares
-    if shares and job.local and job.workers >= 2 and not compiled_before():
-        job.on_workers([(share, job.target.scene) for share in shares])
+    if not (shares and job.local and job.workers >= 2 and cache_enabled()
+            and not compiled_before()):
+        return
+    scene = job.target.scene.to_dict()
+    try:
+        job.on_workers([(share, scene) for share in shares])
+    except Interrupted:
+        raise
+    except Exception:  # the batches compile what a failed share left
+        pass
 
 
 def _snapshot(catalog, rate, job, wall_before) -> dict:

@@ -19,7 +19,7 @@ from mspackings.enumerate import Scene
 from mspackings.graphs import SAME_MICROSTATE, distance_from, paired_distances
 from mspackings.stability import SPECTRUM_TOLERANCE, SpectrumIndex
 
-__all__ = ["Catalog", "CatalogRows", "StateIndex", "counts_and_spreads", "compile_merge", "NOT_MS",
+__all__ = ["Catalog", "CatalogRows", "StateIndex", "counts_and_spreads", "NOT_MS",
            "NOT_CONVERGED", "UNWRITTEN"]
 
 NOT_MS, NOT_CONVERGED, UNWRITTEN = -1, -2, -9
@@ -440,17 +440,3 @@ class Catalog:
             violations=attrs["spread_violations"]["trials"], mirror=mirror,
             explored=st.get("explored"), gamma_star=st.get("gamma_star"),
             explored_disagreements=attrs.get("explore", {}).get("disagreements", []))
-
-
-def compile_merge(scene: Scene) -> None:
-    """Compile what a merge runs (the spectral look-up and Delta R) on made-up packings of the
-    scene: on a worker, so that the client reads it from the on-disk cache at its first merge
-    instead of compiling it while the workers wait (3 s on the 2-core Xeon)."""
-    rng = np.random.default_rng(0)
-    a, b = rng.random((2, 1, scene.n, 2))
-    rattlers = np.zeros((1, scene.n), dtype=bool)
-    index = SpectrumIndex()
-    index.add(np.arange(1.0, 2 * scene.n + 1))
-    index.find(np.arange(1.0, 2 * scene.n + 1))
-    paired_distances(scene, a, b, rattlers, rattlers)
-    distance_from(scene, a[0], rattlers_a=rattlers[0])(b[0], rattlers[0])

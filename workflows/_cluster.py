@@ -15,8 +15,9 @@ class LocalClient:
     yields its client); BLAS is limited to one thread by the command line's environment.
 
     The workers' statistical profiler is off: it feeds a dashboard this cluster does not serve,
-    and sampling the deep Python stacks of a first run's compile every 10 ms made that compile
-    1.2 times as long (2-core Xeon: 31 s against 25 s to a first batch of an N = 4 scene).
+    and it samples the deep Python stacks of a first run's compile every 10 ms (two workers
+    each compiling the engine of an N = 4 scene reach a first batch of two trials in 28 s
+    without it and 34 s with it: single runs on a 2-core AMD EPYC).
     """
 
     def __init__(self, workers: int):

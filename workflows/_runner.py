@@ -215,12 +215,13 @@ class Job:
 
     def on_workers(self, tasks) -> list:
         """Run ``tasks`` (``(function, *args)`` tuples) at once, each on a worker of its own,
-        and return their results (more tasks than workers: the first ``workers`` only)."""
+        and return their results (more tasks than workers: the first ``workers`` only). A task
+        whose worker is lost runs on another."""
         from distributed import wait
 
         workers = sorted(self.client.scheduler_info()["workers"])
         futures = [self.client.submit(task[0], *task[1:], workers=[address], pure=False,
-                                      allow_other_workers=False)
+                                      allow_other_workers=True)
                    for task, address in zip(tasks, workers)]
         wait(futures)
         return [future.result() for future in futures]  # a task's error is raised here

@@ -34,9 +34,9 @@ NEWTON_TOL = 1e-12
 #: Rows of the Jacobian are unit vectors; a singular value below this ratio means lost rank.
 RANK_TOL = 1e-8
 
-#: The side constraints of each disk, in index order: the cell's walls by the cell's own names,
-#: in the order of ``wall_planes`` (the model's cell: left, right, bottom), then the artificial
-#: ceiling.
+#: The side constraints of each disk, in index order: the walls of the model's cell
+#: (:class:`~.._walls.Walls`, the one cell the walk supports) by its names and in the order of
+#: its ``wall_planes``, then the artificial ceiling.
 SIDES = Walls.walls + ("ceiling",)
 
 #: The constraints of one scene and ceiling as the compiled code reads them. Pair ``k`` joins

@@ -101,8 +101,7 @@ def degenerate_reason(gaps, rows) -> str:
 
 
 def newton(geom, x, rows, max_iter):
-    """Newton's method for the square system ``g[rows] = 0`` (``2n`` rows); (x, gaps, jac) or
-    None.
+    """Newton's method for ``g[rows] = 0`` with ``2n`` rows; (x, gaps, jac), or None.
 
     Seeds and vertices near a packing are solved here, in NumPy; the tracer solves the vertex
     at an edge's end with :func:`._projection.correct`, the same iteration on the tracer's own

@@ -132,7 +132,6 @@ def brute_force_vertices(scene, starts, rng):
     return found
 
 
-
 def gauss_newton(geom, x, rows, square, max_iter):
     """Newton (square) or minimum-norm Gauss-Newton onto ``g[rows] = 0``; (x, gaps, jac) or
     None: the NumPy tracer's corrector, written from its definition (the package's tolerance)."""
@@ -156,6 +155,7 @@ def gauss_newton(geom, x, rows, square, max_iter):
             return None
         x -= dx if norm < 0.5 else dx * (0.5 / norm)
     return None
+
 
 def numpy_trace_edge(scene, vertex, drop, ceiling=None):
     """The edge tracer's rules in plain NumPy: the oracle of the compiled tracer.
