@@ -1,6 +1,7 @@
 """The compiled kernels of one scene structure, as a bundle: the one place where the force
 field (:mod:`._forcefield`), the Newton finish (:mod:`._finish`) and the integrator
-(:mod:`._integrator`) are specialised on a structure.
+(:mod:`._integrator`) are specialised on a structure; :func:`precompile` compiles the batch
+kernel's costly parts on their own, typed as the batch calls them.
 """
 
 from __future__ import annotations
