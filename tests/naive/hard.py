@@ -133,27 +133,25 @@ def brute_force_vertices(scene, starts, rng):
 
 
 def gauss_newton(geom, x, rows, square, max_iter):
-    """Newton (square) or minimum-norm Gauss-Newton onto ``g[rows] = 0``; (x, gaps, jac) or
-    None: the NumPy tracer's corrector, written from its definition (the package's tolerance)."""
+    """Newton (square: the package's vertex solve, which this tracer shares with it) or
+    minimum-norm Gauss-Newton onto ``g[rows] = 0`` (the NumPy tracer's own corrector, written
+    from its definition with the package's tolerance); (x, gaps, jac) or None."""
     from mspackings.enumerate.hard._constraints import NEWTON_TOL
+    from mspackings.enumerate.hard._vertex import newton
+    if square:
+        return newton(geom, x, rows, max_iter)
     x = x.copy()
     for _ in range(max_iter):
         gaps, jac = geom.evaluate(x)
-        residual = gaps[rows]
-        if np.abs(residual).max() < NEWTON_TOL:
+        if np.abs(gaps[rows]).max() < NEWTON_TOL:
             return x, gaps, jac
-        j_rows = jac[rows]
         try:
-            if square:
-                dx = np.linalg.solve(j_rows, residual)
-            else:
-                dx = j_rows.T @ np.linalg.solve(j_rows @ j_rows.T, residual)
+            dx = jac[rows].T @ np.linalg.solve(jac[rows] @ jac[rows].T, gaps[rows])
         except np.linalg.LinAlgError:
             return None
-        norm = np.linalg.norm(dx)
-        if not np.isfinite(norm):
+        if not np.isfinite(np.linalg.norm(dx)):
             return None
-        x -= dx if norm < 0.5 else dx * (0.5 / norm)
+        x -= dx if np.linalg.norm(dx) < 0.5 else dx * (0.5 / np.linalg.norm(dx))
     return None
 
 
