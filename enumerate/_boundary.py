@@ -59,8 +59,10 @@ class Boundary:
     Class attributes a subclass sets: ``walls`` (wall names, in the order of
     :meth:`wall_gaps` and of the kernels' wall index; names among ``"left"``, ``"right"``,
     ``"bottom"``, which the network key colours), ``mirror_walls`` (where each wall goes under
-    the mirror image), ``zero_modes`` (trivial zero modes of the dynamical matrix, docs/model.md
-    *MS rule*), ``has_walls``, ``has_gravity`` and ``explorable`` (whether the hard-disk vertex
+    the mirror image), ``translations`` (the axes, 0 for x and 1 for y, along which a rigid
+    shift of every disk costs nothing: the trivial zero modes of the dynamical matrix,
+    docs/model.md *MS rule*; :func:`register` sets ``zero_modes``, their number),
+    ``has_walls``, ``has_gravity`` and ``explorable`` (whether the hard-disk vertex
     walk of :mod:`mspackings.enumerate.hard` handles it: it needs plane walls
     (:meth:`wall_planes`, :meth:`centre_range`) and plain pair differences).
     """
@@ -69,6 +71,7 @@ class Boundary:
 
     walls = ()
     mirror_walls = ()
+    translations = ()
     zero_modes = 0
     has_walls = True
     has_gravity = True
@@ -137,9 +140,14 @@ class Boundary:
 
     def trivial_modes(self, masses) -> np.ndarray:
         """The boundary's trivial zero modes (2n, zero_modes) for disks of these masses, as
-        orthonormal columns in mass-weighted coordinates (``x_0, y_0, x_1, ...``); none by
-        default. The rattler rule discounts them (a translation moves every disk)."""
-        return np.zeros((2 * len(masses), 0))
+        orthonormal columns in mass-weighted coordinates (``x_0, y_0, x_1, ...``): a rigid
+        shift along each axis of ``translations``, ``sqrt(m_i / M)`` on that coordinate of
+        every disk. The rattler rule discounts them (a translation moves every disk)."""
+        m = np.asarray(masses, dtype=np.float64)
+        modes = np.zeros((2 * m.size, len(self.translations)))
+        for column, axis in enumerate(self.translations):
+            modes[axis::2, column] = np.sqrt(m / m.sum())
+        return modes
 
     def folds(self, x: float) -> bool:
         """Whether a point at ``x`` is to be replaced by its mirror image (docs/model.md,
@@ -206,10 +214,11 @@ def register(name: str, boundary: type, *, displacement, wall_gaps, wall_normals
     if sorted(boundary.mirror_walls) != list(range(len(walls))):
         raise ValueError(f"boundary: mirror_walls must permute the {len(walls)} walls, got "
                          f"{boundary.mirror_walls}")
-    modes = np.asarray(boundary(1.0).trivial_modes(np.ones(2)))
-    if modes.shape != (4, boundary.zero_modes):
-        raise ValueError(f"boundary: trivial_modes must give zero_modes = {boundary.zero_modes} "
-                         f"columns, got shape {modes.shape} for two disks")
+    translations = tuple(boundary.translations)
+    if not set(translations) <= {0, 1} or len(set(translations)) != len(translations):
+        raise ValueError(f"boundary: translations must be distinct axes among (0, 1) (x, y), "
+                         f"got {translations}")
+    boundary.zero_modes = len(translations)
     functions = (displacement, wall_gaps, wall_normals, start_x)
     digest = hashlib.sha256(str(name).encode())
     for function in functions:

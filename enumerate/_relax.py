@@ -60,8 +60,14 @@ class _Protocol:
     time_step_fraction = TIME_STEP_FRACTION
 
     def step_size(self, scene: Scene) -> float:
-        """The time step on ``scene``: ``time_step``, or the protocol's default fraction."""
-        return self.time_step or time_step(scene, self.time_step_fraction)
+        """The time step on ``scene``: ``time_step``, or the protocol's default fraction.
+
+        Always a float: an integer ``time_step`` would type the kernels' ``dt`` as int64, a
+        specialisation of its own that no compiled share or cached signature provides.
+        """
+        if self.time_step is None:
+            return time_step(scene, self.time_step_fraction)
+        return float(self.time_step)
 
     def _check_relaxation(self):
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) \

@@ -32,9 +32,9 @@ class Walls(Boundary):
     walls = ("left", "right", "bottom")
     #: Where each wall goes under the mirror image: left <-> right, the floor stays.
     mirror_walls = (1, 0, 2)
-    #: Trivial zero modes of the dynamical matrix: none, the walls and the floor pin both
-    #: translations (docs/model.md, *MS rule*).
-    zero_modes = 0
+    #: Axes of the trivial zero modes (rigid shifts) of the dynamical matrix: none, the walls
+    #: and the floor pin both translations (docs/model.md, *MS rule*).
+    translations = ()
     has_walls = True
     has_gravity = True
     explorable = True

@@ -5,11 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from mspackings.enumerate import (ZERO_TOLERANCE_EPS, ZERO_TOLERANCE_GAMMA, Scene, kernels_for,
-                                  symmetric_eigen, zero_tolerance)
+                                  zero_tolerance)
 
 from ._ms_kernel import ms_kernels_for
 
@@ -193,76 +191,13 @@ class Analyses:
 
 
 def _sub(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """The rows and columns of ``matrix`` (2n, 2n) of the disks with ``keep``."""
     idx = np.repeat(2 * np.flatnonzero(keep), 2) + np.tile([0, 1], int(keep.sum()))
     return matrix[np.ix_(idx, idx)]
 
 
-def _trivial_modes(scene: Scene, pairs, active) -> np.ndarray:
-    """The boundary's trivial zero modes over the active disks (2 N_active, k), as the motion
-    of the heaviest cluster of touching disks.
-
-    A translation of the whole cell's content is trivial, but with a rattler present the zero
-    modes also hold the rattler's own motion, and which combination is "the" translation is a
-    choice: the projector onto the whole content's translation leaves every backbone disk a
-    weight ``m_i m_r / (M_backbone M)``, above ``RATTLER_WEIGHT``. The backbone's frame is the
-    physical one (a rattler is what moves against the rest): the translation of the heaviest
-    connected cluster of the active disks' pair contacts, which is a zero mode because no
-    contact ties it to the other disks (the boundary's walls resist no trivial mode). A lone
-    disk is no cluster: when no two disks touch nothing is discounted.
-    """
-    idx = np.flatnonzero(active)
-    where = np.full(scene.n, -1)
-    where[idx] = np.arange(idx.size)
-    linked = pairs[active[pairs[:, 0]] & active[pairs[:, 1]]]
-    graph = coo_matrix((np.ones(len(linked)), (where[linked[:, 0]], where[linked[:, 1]])),
-                       shape=(idx.size, idx.size))
-    _, label = connected_components(graph, directed=False)
-    mass = scene.masses[idx]
-    heaviest = np.argmax(np.bincount(label, weights=mass))
-    cluster = label == heaviest
-    out = np.zeros((2 * idx.size, scene.cell.zero_modes))
-    if cluster.sum() < 2:
-        return out  # no two disks touch: each lone disk moves against the others, none is kept
-    rows = np.repeat(2 * np.flatnonzero(cluster), 2) + np.tile([0, 1], int(cluster.sum()))
-    out[rows] = scene.cell.trivial_modes(mass[cluster])
-    return out
-
-
-def _find_rattlers(scene: Scene, pos, contact_force, pairs, walls, eig):
-    """Remove rattlers round by round (the model's (docs/model.md) gravity-correct rule).
-
-    ``eig`` is the decomposition of D over all disks (round 0). Returns the rattler mask and the
-    ascending eigenvalues of D over the rest (None if none left).
-    """
-    n = scene.n
-    rattler = np.zeros(n, dtype=bool)
-    while True:
-        active = ~rattler
-        if not active.any():
-            return rattler, None
-        if rattler.any():
-            dmat = dynamical_matrix(scene, pos, contact_force=contact_force, rattlers=rattler)
-            lam, vec = symmetric_eigen(_sub(dmat, active))
-        else:
-            lam, vec = eig
-        count = np.bincount(pairs[active[pairs[:, 0]] & active[pairs[:, 1]]].ravel(), minlength=n)
-        count += np.bincount(walls[:, 0], minlength=n)
-        lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
-        zero = np.abs(lam) < lam0
-        weight = (vec[:, zero] ** 2).sum(axis=1)
-        if scene.cell.zero_modes:  # the boundary's own zero modes (a translation) move no rattler
-            weight = weight - (_trivial_modes(scene, pairs, active) ** 2).sum(axis=1)
-        weight = weight.reshape(-1, 2).sum(axis=1)
-        idx = np.flatnonzero(active)
-        new = idx[(count[idx] < 3) & (weight > RATTLER_WEIGHT)]
-        if new.size == 0:
-            return rattler, lam
-        rattler[new] = True
-
-
 def _compiled_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analysis:
-    """:func:`analyze` by the compiled MS test (:func:`._ms_kernel._stability`), for boundaries
-    without trivial zero modes; :func:`_numpy_analysis` is its reference (tests)."""
+    """:func:`analyze` by the compiled MS test (:func:`._ms_kernel._stability`)."""
     tol = _force_tolerance(scene, force_tolerance)
     outcome, worst, pairs, walls, rattler, lam = ms_kernels_for(scene).stability(
         pos, scene.params, _root_masses(scene), float(scene.gamma),
@@ -279,8 +214,7 @@ def _root_masses(scene: Scene) -> np.ndarray:
 
 def analyze_batch(scene: Scene, positions, use=None, *, contact_force: float | None = None,
                   force_tolerance: float | None = None) -> Analyses:
-    """:func:`analyze` of a batch of packings in one compiled call (boundaries without trivial
-    zero modes; others row by row).
+    """:func:`analyze` of a batch of packings in one compiled call.
 
     Parameters
     ----------
@@ -313,31 +247,15 @@ def analyze_batch(scene: Scene, positions, use=None, *, contact_force: float | N
     eigenvalues = np.full((b, 2 * n), np.nan)
     pair_start = np.zeros(b + 1, dtype=np.int64)
     wall_start = np.zeros(b + 1, dtype=np.int64)
-    if not scene.cell.zero_modes:
-        pairs = np.empty((b * (n * (n - 1) // 2), 2), dtype=np.int64)
-        walls = np.empty((b * n * n_walls, 2), dtype=np.int64)
-        tol = _force_tolerance(scene, force_tolerance)
-        used_pairs, used_walls = ms_kernels_for(scene).stability_batch(
-            pos, use, scene.params, _root_masses(scene), float(scene.gamma),
-            _contact_force(scene, contact_force), tol, RATTLER_WEIGHT, outcome, max_force,
-            rattlers, eigenvalues, pair_start, pairs, wall_start, walls)
-        pairs, walls = pairs[:used_pairs], walls[:used_walls]
-        reasons = tuple(_OUTCOMES[c] if c >= 0 else None for c in outcome)
-    else:
-        found = [_numpy_analysis(scene, pos[row], contact_force, force_tolerance)
-                 if use[row] else None for row in range(b)]
-        for row, a in enumerate(found):
-            pair_start[row + 1] = pair_start[row] + (len(a.pair_contacts) if a else 0)
-            wall_start[row + 1] = wall_start[row] + (len(a.wall_contacts) if a else 0)
-            if a is None:
-                continue
-            outcome[row] = 0 if a.stable else 1
-            max_force[row] = a.max_force
-            rattlers[row] = a.rattlers
-            eigenvalues[row, :a.eigenvalues.size] = a.eigenvalues
-        pairs = np.concatenate([a.pair_contacts for a in found if a] or [np.zeros((0, 2), int)])
-        walls = np.concatenate([a.wall_contacts for a in found if a] or [np.zeros((0, 2), int)])
-        reasons = tuple(a.reason if a else None for a in found)
+    pairs = np.empty((b * (n * (n - 1) // 2), 2), dtype=np.int64)
+    walls = np.empty((b * n * n_walls, 2), dtype=np.int64)
+    tol = _force_tolerance(scene, force_tolerance)
+    used_pairs, used_walls = ms_kernels_for(scene).stability_batch(
+        pos, use, scene.params, _root_masses(scene), float(scene.gamma),
+        _contact_force(scene, contact_force), tol, RATTLER_WEIGHT, outcome, max_force,
+        rattlers, eigenvalues, pair_start, pairs, wall_start, walls)
+    pairs, walls = pairs[:used_pairs], walls[:used_walls]
+    reasons = tuple(_OUTCOMES[c] if c >= 0 else None for c in outcome)
     return Analyses(use.copy(), outcome == 0, rattlers, eigenvalues, max_force, reasons,
                     pair_start, pairs.reshape(-1, 2), wall_start, walls.reshape(-1, 2),
                     scene.cell.walls)
@@ -377,33 +295,4 @@ def analyze(scene: Scene, positions, *, contact_force: float | None = None,
     >>> result.stable, result.reason, result.rattlers.tolist()
     (False, 'no non-rattler left', [True])
     """
-    pos = _positions(scene, positions)
-    if not scene.cell.zero_modes:
-        return _compiled_analysis(scene, pos, contact_force, force_tolerance)
-    return _numpy_analysis(scene, pos, contact_force, force_tolerance)
-
-
-def _numpy_analysis(scene: Scene, pos, contact_force, force_tolerance) -> Analysis:
-    """:func:`analyze` in NumPy, round by round; any boundary (its trivial modes discounted)."""
-    names = scene.cell.walls
-    fc = np.empty_like(pos)
-    worst = float(np.sqrt(kernels_for(scene).conservative_forces(pos, scene.params, fc)))
-    pairs, walls, _, _ = contacts(scene, pos, contact_force=contact_force)
-    no_rattlers = np.zeros(scene.n, dtype=bool)
-    empty = np.zeros(0)
-    tol = _force_tolerance(scene, force_tolerance)
-    if not worst < tol:
-        return Analysis(False, no_rattlers, empty, pairs, walls, NOT_BALANCED, worst, names)
-    eig = symmetric_eigen(dynamical_matrix(scene, pos, contact_force=contact_force))
-    lam_all = eig[0]
-    if lam_all[0] < -zero_tolerance(scene.gamma, max(abs(lam_all[0]), abs(lam_all[-1]))):
-        return Analysis(False, no_rattlers, empty, pairs, walls, NEGATIVE, worst, names)
-    rattler, lam = _find_rattlers(scene, pos, contact_force, pairs, walls, eig)
-    if lam is None:
-        return Analysis(False, rattler, empty, pairs, walls, NO_DISK, worst, names)
-    lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
-    if lam[0] < -lam0:
-        return Analysis(False, rattler, lam, pairs, walls, NEGATIVE, worst, names)
-    if lam[scene.cell.zero_modes] <= lam0:  # beyond the boundary's trivial zero modes
-        return Analysis(False, rattler, lam, pairs, walls, ZERO_MODE, worst, names)
-    return Analysis(True, rattler, lam, pairs, walls, None, worst, names)
+    return _compiled_analysis(scene, _positions(scene, positions), contact_force, force_tolerance)

@@ -1,9 +1,10 @@
 """The MS test of docs/model.md, compiled: one packing, or a batch in one call.
 
 The kernels are specialised on the scene's structure as :mod:`mspackings.enumerate`'s are
-(:func:`ms_kernels` freezes the boundary's key and the walls, gravity and damping flags into
-compile-time literals) and build on its compiled force field
-(:mod:`mspackings.enumerate.compiled`).
+(:func:`ms_kernels` freezes the boundary's key, its translations and the walls, gravity and
+damping flags into compile-time literals) and build on its compiled force field
+(:mod:`mspackings.enumerate.compiled`). ``tests/naive/stability.py`` does the same test in
+NumPy, round by round, and is the reference the tests hold these kernels to.
 """
 
 from __future__ import annotations
@@ -23,19 +24,61 @@ MS, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK = 0, 1, 2, 3, 4
 
 
 @jit_inline
+def _translation_weights(pairs, active, mass, translations, out):
+    """``out[i]``: disk i's weight in the boundary's trivial zero modes, rigid shifts along the
+    axes of the bit mask ``translations`` (bit 0 x, bit 1 y), of the heaviest cluster of
+    active disks joined by pair contacts (the backbone's frame: a rattler is what moves
+    against the rest; docs/model.md, *MS rule*). Per axis that is ``(sqrt(m_i / M))^2`` for a
+    disk of the cluster (M its mass) and 0 elsewhere; all 0 when no two active disks touch.
+    Clusters are taken in the order of their lowest disk, the first of equal masses kept.
+    """
+    n = active.shape[0]
+    root = np.arange(n)
+    for q in range(pairs.shape[0]):
+        a = pairs[q, 0]
+        b = pairs[q, 1]
+        if active[a] and active[b]:
+            while root[a] != a:
+                a = root[a]
+            while root[b] != b:
+                b = root[b]
+            if a != b:
+                root[max(a, b)] = min(a, b)  # the root of a cluster is its lowest disk
+    cluster_mass = np.zeros(n)
+    size = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        r = i
+        while root[r] != r:
+            r = root[r]
+        root[i] = r
+        if active[i]:
+            cluster_mass[r] += mass[i]
+            size[r] += 1
+    heaviest = -1
+    for i in range(n):
+        if active[i] and root[i] == i and (heaviest < 0 or cluster_mass[i] > cluster_mass[heaviest]):
+            heaviest = i
+    n_axes = (translations & 1) + ((translations >> 1) & 1)
+    for i in range(n):
+        out[i] = 0.0
+        if heaviest >= 0 and size[heaviest] >= 2 and active[i] and root[i] == heaviest:
+            out[i] = n_axes * math.sqrt(mass[i] / cluster_mass[heaviest]) ** 2
+
+
+@jit_inline
 def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
-               geometry, walls, gravity, damping):
-    """The MS test of docs/model.md for a boundary without trivial zero modes, compiled.
+               geometry, walls, gravity, damping, translations):
+    """The MS test of docs/model.md, compiled.
 
     Returns (outcome, max |F|, pairs, wall contacts, rattlers (n,), eigenvalues of D over the
     non-rattlers): the contacts are :func:`mspackings.enumerate.compiled.contact_list`'s at ``contact_force``; not
     balanced when the largest net force is not below ``force_tolerance``; a negative eigenvalue
     of D over all disks means not MS; rattlers (fewer than three contacts, walls included, and a
     weight above ``rattler_weight`` in the zero modes, ``|lambda| < lambda_0``) are removed
-    round by round with D rebuilt over the rest; MS when the smallest eigenvalue left is above
-    lambda_0. ``root_mass`` is ``m_i^(-1/2)`` per coordinate, D = H * outer(root_mass, root_mass).
-    :func:`._analysis._numpy_analysis` does the same in NumPy for boundaries with trivial modes,
-    and is the reference the tests hold this kernel to.
+    round by round with D rebuilt over the rest; MS when the smallest eigenvalue left beyond
+    the boundary's trivial zero modes (the rigid shifts of ``translations``, a bit mask, whose
+    weight :func:`_translation_weights` takes out of the rattler rule) is above lambda_0.
+    ``root_mass`` is ``m_i^(-1/2)`` per coordinate, D = H * outer(root_mass, root_mass).
     """
     n = pos.shape[0]
     fc = np.empty((n, 2))
@@ -46,6 +89,8 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
         return NOT_BALANCED, worst, pairs, wall, rattler, np.zeros(0)
     hess = np.empty((2 * n, 2 * n))
     count = np.zeros(n, dtype=np.int64)
+    trivial = np.zeros(n)
+    n_trivial = (translations & 1) + ((translations >> 1) & 1)
     lam = np.zeros(0)
     for _ in range(n + 1):
         active = np.empty(n, dtype=np.bool_)
@@ -78,6 +123,8 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
                 count[pairs[q, 1]] += 1
         for q in range(wall.shape[0]):
             count[wall[q, 0]] += 1
+        if translations:
+            _translation_weights(pairs, active, p.mass, translations, trivial)
         new = False
         for k in range(m):
             i = rows[2 * k] // 2
@@ -89,7 +136,7 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
                 if abs(lam[z]) < lam0:
                     weight_x += vec[2 * k, z] ** 2
                     weight_y += vec[2 * k + 1, z] ** 2
-            if weight_x + weight_y > rattler_weight:
+            if weight_x + weight_y - trivial[i] > rattler_weight:
                 rattler[i] = True
                 new = True
         if not new:
@@ -97,7 +144,7 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
     lam0 = zero_tolerance(gamma, max(abs(lam[0]), abs(lam[-1])))
     if lam[0] < -lam0:
         return NEGATIVE, worst, pairs, wall, rattler, lam
-    if lam[0] <= lam0:
+    if lam.shape[0] <= n_trivial or lam[n_trivial] <= lam0:
         return ZERO_MODE, worst, pairs, wall, rattler, lam
     return MS, worst, pairs, wall, rattler, lam
 
@@ -105,7 +152,7 @@ def _stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler
 @jit_inline
 def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
                      rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start, pairs,
-                     wall_start, wall, geometry, walls, gravity, damping):
+                     wall_start, wall, geometry, walls, gravity, damping, translations):
     """:func:`_stability` of every row ``b`` of ``positions`` (B, n, 2) with ``use[b]``, into
     the row's ``outcome``, ``max_force``, ``rattlers`` and ``eigenvalues`` (left as they are
     beyond the spectrum's length, and in unused rows). The contacts of row b are
@@ -121,7 +168,7 @@ def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_t
             continue
         code, worst, pp, ww, rattler, lam = _stability(
             positions[b], p, root_mass, gamma, contact_force, force_tolerance, rattler_weight,
-            geometry, walls, gravity, damping)
+            geometry, walls, gravity, damping, translations)
         outcome[b] = code
         max_force[b] = worst
         # element by element: a slice assignment compiles numba's formatted shape error
@@ -143,18 +190,20 @@ def _stability_batch(positions, use, p, root_mass, gamma, contact_force, force_t
 
 
 @functools.cache
-def ms_kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> SimpleNamespace:
+def ms_kernels(geometry: int, walls: bool, gravity: bool, damping: bool,
+               translations: int = 0) -> SimpleNamespace:
     """The compiled MS test of one scene structure: ``stability(pos, p, root_mass, gamma,
     contact_force, force_tolerance, rattler_weight)`` (:func:`_stability`) and
     ``stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
     rattler_weight, outcome, max_force, rattlers, eigenvalues, pair_start, pairs, wall_start,
-    wall)`` (:func:`_stability_batch`), the structure frozen in as compile-time literals."""
-    K, W, G, D = int(geometry), bool(walls), bool(gravity), bool(damping)
+    wall)`` (:func:`_stability_batch`), the structure frozen in as compile-time literals
+    (``translations``: the boundary's translation axes as a bit mask, bit 0 x and bit 1 y)."""
+    K, W, G, D, T = int(geometry), bool(walls), bool(gravity), bool(damping), int(translations)
 
     @jit
     def stability(pos, p, root_mass, gamma, contact_force, force_tolerance, rattler_weight):
         return _stability(pos, p, root_mass, gamma, contact_force, force_tolerance,
-                          rattler_weight, K, W, G, D)
+                          rattler_weight, K, W, G, D, T)
 
     @jit
     def stability_batch(positions, use, p, root_mass, gamma, contact_force, force_tolerance,
@@ -162,7 +211,7 @@ def ms_kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> Simp
                         pairs, wall_start, wall):
         return _stability_batch(positions, use, p, root_mass, gamma, contact_force,
                                 force_tolerance, rattler_weight, outcome, max_force, rattlers,
-                                eigenvalues, pair_start, pairs, wall_start, wall, K, W, G, D)
+                                eigenvalues, pair_start, pairs, wall_start, wall, K, W, G, D, T)
 
     return SimpleNamespace(stability=stability, stability_batch=stability_batch)
 
@@ -170,4 +219,4 @@ def ms_kernels(geometry: int, walls: bool, gravity: bool, damping: bool) -> Simp
 def ms_kernels_for(scene) -> SimpleNamespace:
     """:func:`ms_kernels` of a scene's structure."""
     return ms_kernels(scene.cell.kernel_key, scene.has_walls, scene.has_gravity,
-                      scene.damping > 0.0)
+                      scene.damping > 0.0, sum(1 << axis for axis in scene.cell.translations))

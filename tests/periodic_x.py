@@ -29,7 +29,7 @@ class PeriodicX(Boundary):
 
     walls = ("bottom",)
     mirror_walls = (0,)
-    zero_modes = 1
+    translations = (0,)  # a rigid shift along x: the one trivial zero mode
     has_walls = True
     has_gravity = True
     explorable = False
@@ -84,12 +84,6 @@ class PeriodicX(Boundary):
         out[:, 0] = np.mod(out[:, 0], self.width)
         out[:, 1] = np.maximum(out[:, 1], radius)
         return out
-
-    def trivial_modes(self, masses) -> np.ndarray:
-        m = np.asarray(masses, dtype=np.float64)
-        mode = np.zeros((2 * m.size, 1))
-        mode[0::2, 0] = np.sqrt(m / m.sum())  # a rigid shift along x, mass-weighted
-        return mode
 
 
 # the compiled geometry; cell is Boundary.params, the tuple (width,)

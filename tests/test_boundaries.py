@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import periodic_x  # noqa: F401  (registers "periodic-x")
+from naive.stability import assert_same_analysis, find_rattlers, numpy_analysis
 from mspackings.enumerate import BOUNDARIES, Scene, kernels_for, relax, run_trials
 from mspackings.enumerate.hard import seed_vertex
 from mspackings.graphs import canonical_key, contact_network, contacts_key
@@ -225,7 +226,6 @@ def test_a_disk_held_by_two_others_is_no_rattler_beside_a_real_one():
     # so the fifth alone is a rattler. Discounting the translation of all five instead would
     # leave disk 3 a weight m_3 m_4 / (M_4 M_5) = 1/20 and call it a rattler too.
     from mspackings.stability import contacts, dynamical_matrix
-    from mspackings.stability._analysis import _find_rattlers
     scene = _scene(n=5, ratio=1.0, width=2.97, gamma=1e-3)
     w = scene.width
     ring = [[0.2 + k * w / 3, 0.4999] for k in range(3)]
@@ -234,10 +234,29 @@ def test_a_disk_held_by_two_others_is_no_rattler_beside_a_real_one():
     pairs, walls, _, _ = contacts(scene, pos)
     assert sorted(map(tuple, pairs.tolist())) == [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3)]
     eig = np.linalg.eigh(dynamical_matrix(scene, pos))
-    rattlers, lam = _find_rattlers(scene, pos, None, pairs, walls, eig)
+    rattlers, lam = find_rattlers(scene, pos, None, pairs, walls, eig)
     assert rattlers.tolist() == [False, False, False, False, True]
     # over the four kept disks only the translation is left as a zero mode
     assert abs(lam[0]) < 1e-12 and lam[1] > 1e-4
+    # the compiled MS test takes out the same cluster's translation (it is no balanced
+    # packing, so analysed at any net force)
+    fast = analyze(scene, pos, force_tolerance=np.inf)
+    assert fast.rattlers.tolist() == rattlers.tolist()
+    assert_same_analysis(fast, numpy_analysis(scene, pos, None, np.inf))
+
+
+def test_the_compiled_ms_test_discounts_the_translation_as_the_numpy_rounds_do():
+    # relaxed trials (some MS, some with a rattler held by the translation's discount, some
+    # unstable) and each at a threshold that drops the weak contacts
+    scene = _scene(n=5, width=3.2, gamma=1.85e-3, fmax=1e-13)
+    reasons = set()
+    for seed in (11, 12):
+        for pos in run_trials(scene, seed, range(30)).positions:
+            for contact_force in (None, 1e-3):
+                fast = analyze(scene, pos, contact_force=contact_force)
+                assert_same_analysis(fast, numpy_analysis(scene, pos, contact_force, None))
+                reasons.add(fast.reason)
+    assert None in reasons and len(reasons) >= 2
 
 
 def test_register_refuses_an_inconsistent_boundary():
@@ -248,13 +267,13 @@ def test_register_refuses_an_inconsistent_boundary():
         mirror_walls = (0, 1)
 
     class Modeless(periodic_x.PeriodicX):
-        zero_modes = 2
+        translations = (0, 0)
 
     fns = dict(displacement=periodic_x._displacement, wall_gaps=periodic_x._wall_gaps,
                wall_normals=periodic_x._wall_normals, start_x=periodic_x._start_x)
     with pytest.raises(ValueError, match="^boundary: walls must be distinct names among"):
         register_boundary("ceiling", Ceiling, **fns)
-    with pytest.raises(ValueError, match="^boundary: trivial_modes must give zero_modes = 2"):
+    with pytest.raises(ValueError, match=r"^boundary: translations must be distinct axes among \(0, 1\)"):
         register_boundary("modeless", Modeless, **fns)
     assert "ceiling" not in BOUNDARIES and "modeless" not in BOUNDARIES
 

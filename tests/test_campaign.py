@@ -23,7 +23,7 @@ from mspackings.workflows import FORMAT, StoreError, open_catalog, run_campaign
 from mspackings.workflows._reader import store_lock
 
 import naive
-from clitools import cli
+from clitools import cli, external_cluster
 from stores import assert_same_catalog
 
 SCENE = Scene(n=3, width=2.65)
@@ -169,31 +169,10 @@ def test_batch_size_and_worker_count_do_not_change_the_catalog(reference, tmp_pa
 
 def test_an_external_scheduler_gives_the_same_catalog(reference, tmp_path, env):
     path, _ = reference
-    dask = Path(sys.executable).parent / "dask"
-    dask = str(dask) if dask.exists() else shutil.which("dask")
-    file = tmp_path / "scheduler.json"
-    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
-                              "--no-dashboard", "--scheduler-file", str(file)], env=env,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    workers = None
-    try:
-        for _ in range(200):
-            if file.exists() and file.stat().st_size:
-                break
-            time.sleep(0.1)
-        workers = subprocess.Popen([dask, "worker", "--scheduler-file", str(file), "--nworkers", "2",
-                                    "--nthreads", "1", "--no-dashboard"], env=env,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        address = json.loads(file.read_text())["address"]
+    with external_cluster(tmp_path, env) as address:
         proc = cli("campaign", str(tmp_path / "ext"), *CLI_SCENE, "--seed", str(SEED),
                    "--scheduler", address, "--json", "-q", env=env, check=0)
-        summary = json.loads(proc.stdout)
-        assert summary["stopped"] == "saturated"
-    finally:
-        for p in (workers, sched):
-            if p is not None:
-                p.terminate()
-                p.wait(timeout=30)
+    assert json.loads(proc.stdout)["stopped"] == "saturated"
     assert_same_catalog(path, tmp_path / "ext")
 
 

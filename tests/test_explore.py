@@ -9,7 +9,11 @@ spectral tolerance and Delta R below Delta R*; both are exact criteria of the mo
 to this code). The soft catalog is also checked state by state with the stability layer.
 """
 
+import dataclasses
+import json
+import math
 import random
+import re
 import signal
 import subprocess
 import time
@@ -28,12 +32,25 @@ from mspackings.workflows._summaries import stored_transitions
 from mspackings.workflows._walk_store import SAME_SADDLE_ENERGY, SaddleRows, restore_saddles
 
 import naive
-from clitools import COMMAND, cli
+from clitools import COMMAND, cli, external_cluster
 from stores import assert_same_snapshot, find_state, snapshot
 
 DATA = Path(__file__).parent / "data"
 N3 = Scene(n=3, width=2.65)
 N4 = Scene(n=4, width=2.65)
+
+
+#: The walk's closed 1-skeleton at width 2.65, N -> (vertices, edges, MS vertices): a regression
+#: table, not an oracle (the oracles are the saturated campaigns below). A change to the walk
+#: or to the vertex identity that moves any of these is a change of the enumeration, to be
+#: explained and the table rewritten with it.
+WALK_COUNTS = {3: (70, 210, 5), 4: (468, 1872, 18), 5: (2686, 13418, 57),
+               6: (18322, 109944, 189)}
+
+
+def assert_walk_counts(n, result):
+    assert result.closed
+    assert (result.n_vertices, result.n_edges, result.ms_vertices) == WALK_COUNTS[n]
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +107,18 @@ def test_n3_every_state_of_a_saturated_campaign_is_explored(explored_n3, client,
                           cat.states["eigenvalues"][s])
         assert len(hits) == 1, f"sampled state {s} is in the explored catalog {len(hits)} times"
     assert explored.attrs["n_states"] >= cat.attrs["n_states"]
+
+
+def test_the_walks_counts_are_the_regression_tables(explored_n3, explored_n4):
+    assert_walk_counts(3, explored_n3[1])
+    assert_walk_counts(4, explored_n4[1])
+
+
+@pytest.mark.slow  # two minutes of walk on two cores
+def test_the_n6_walks_counts_are_the_regression_tables(client, tmp_path):
+    result = run_exploration(Scene(n=6, width=2.65), tmp_path / "e", client=client,
+                             saddles=False, escape=False, gamma_star=False)
+    assert_walk_counts(6, result)
 
 
 def test_n4_explored_catalog_holds_the_stored_saturated_campaign(explored_n4):
@@ -337,6 +366,15 @@ def test_worker_count_and_chunk_size_do_not_change_the_store(explored_n3, tmp_pa
     assert_same_store(path, one)
 
 
+def test_an_external_scheduler_with_two_workers_gives_the_same_store(explored_n3, tmp_path, env):
+    path, _ = explored_n3
+    with external_cluster(tmp_path, env) as address:
+        proc = cli("explore", str(tmp_path / "ext"), "--n", "3", "--width", "2.65",
+                   "--scheduler", address, "--json", "-q", env=env, check=0)
+    assert json.loads(proc.stdout)["closed"]
+    assert_same_store(path, tmp_path / "ext")
+
+
 @pytest.mark.parametrize("point", [
     pytest.param("before-arrays", marks=pytest.mark.slow), "after-arrays",
     pytest.param("after-attrs", marks=pytest.mark.slow)])
@@ -395,6 +433,20 @@ def test_kill_9_at_random_moments_loses_nothing_committed(explored_n3, tmp_path,
     assert_same_store(path, store)
 
 
+def test_an_open_walk_reports_its_frontier_and_a_lower_bound_on_its_time(tmp_path):
+    from mspackings.workflows._cli_jobs import _open_walk_line
+    result = run_exploration(N3, tmp_path / "o", workers=1, max_vertices=20, saddles=False,
+                             escape=False, gamma_star=False)
+    assert result.stopped == "max-vertices" and not result.closed
+    assert result.frontier == result.n_vertices - result.vertices_done > 0
+    assert result.vertices_done > 0 and 0 < result.frontier_seconds < math.inf
+    # the bound is the frontier at the walk's mean time a processed vertex
+    per_vertex = result.walk_seconds / result.vertices_done
+    assert result.frontier_seconds == pytest.approx(result.frontier * per_vertex)
+    assert "needs at least" in _open_walk_line(result)
+    assert "no rate" in _open_walk_line(dataclasses.replace(result, vertices_done=0))
+
+
 def test_sampled_only_states_are_reported_and_seed_a_further_walk(explored_n4, client, tmp_path,
                                                                   env):
     store = tmp_path / "s"
@@ -411,6 +463,7 @@ def test_sampled_only_states_are_reported_and_seed_a_further_walk(explored_n4, c
     capped = cli("explore", str(store), "--max-vertices", "3", "--no-escape", "--no-gamma-star",
                  "-q", env=env, check=0)
     assert "WARNING" not in capped.stderr
+    assert re.search(r"open walk: \d+ of \d+ vertices processed, frontier [1-9]", capped.stdout)
     after = open_catalog(store)
     assert after.attrs["explore"]["seeded_states"] == sampled_only.tolist()
     assert (after.states["origin"][sampled_only] == 3).all()
@@ -466,5 +519,5 @@ def test_n5_explored_catalog_holds_the_stored_saturated_campaign(client, tmp_pat
     scene = Scene(n=5, width=2.65)
     store = tmp_path / "e"
     result = run_exploration(scene, store, client=client)
-    assert result.closed
+    assert_walk_counts(5, result)
     assert_holds_reference(scene, store, "n5_w2.65_saturated_campaign.npz")

@@ -11,9 +11,9 @@ from mspackings.enumerate import Params, Walls
 from mspackings.enumerate._kernels import kernels
 from mspackings.stability import (SpectrumIndex, analyze, contacts, dynamical_matrix, hessian,
                                   same_spectrum, stiffness_threshold)
-from mspackings.stability._analysis import _find_rattlers, _numpy_analysis
+from naive.stability import assert_same_analysis, find_rattlers, numpy_analysis
 
-from tolerances import (ANALYTIC_REST_ATOL, EIGENSOLVER_EPS, FD_HESSIAN_RTOL, ROUNDING,
+from tolerances import (ANALYTIC_REST_ATOL, FD_HESSIAN_RTOL, ROUNDING,
                         ROUNDING_FLOOR, SYMMETRY_EIGEN_ATOL, ZERO_MODE_RTOL)
 
 
@@ -125,22 +125,9 @@ def test_chains_of_rattlers_are_removed_round_by_round():
     pairs, walls, _, _ = contacts(scene, pos)
     counts = np.bincount(pairs.ravel(), minlength=4) + np.bincount(walls[:, 0], minlength=4)
     assert counts.tolist() == [3, 1, 1, 1]
-    rattler, lam = _find_rattlers(scene, pos, None, pairs, walls,
+    rattler, lam = find_rattlers(scene, pos, None, pairs, walls,
                                  np.linalg.eigh(dynamical_matrix(scene, pos)))
     assert rattler.all() and lam is None  # disk 0 had three contacts: a later round took it
-
-
-def _same_analysis(a, b):
-    """Equal analyses; eigenvalues to what two backward-stable eigensolvers of the same matrix
-    may differ by (:data:`tolerances.EIGENSOLVER_EPS`)."""
-    assert (a.stable, a.reason, a.max_force) == (b.stable, b.reason, b.max_force)
-    for name in ("rattlers", "pair_contacts", "wall_contacts"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert a.eigenvalues.shape == b.eigenvalues.shape
-    if a.eigenvalues.size:
-        scale = np.abs(b.eigenvalues).max()
-        assert np.abs(a.eigenvalues - b.eigenvalues).max() <= \
-            EIGENSOLVER_EPS * np.finfo(float).eps * scale
 
 
 def test_compiled_ms_test_against_the_numpy_rounds():
@@ -167,9 +154,9 @@ def test_compiled_ms_test_against_the_numpy_rounds():
             # 1.0: analysed even when not balanced; 1e-3: weak contacts dropped
             fast = analyze(scene, pos, force_tolerance=force_tolerance,
                            contact_force=contact_force)
-            plain = _numpy_analysis(scene, np.ascontiguousarray(pos), contact_force,
+            plain = numpy_analysis(scene, np.ascontiguousarray(pos), contact_force,
                                     force_tolerance)
-            _same_analysis(fast, plain)
+            assert_same_analysis(fast, plain)
             reasons.add(fast.reason)
     assert reasons >= {None, "not force-balanced", "negative eigenvalue", "no non-rattler left"}
     assert sum(analyze(s, p).n_rattlers > 0 for s, p in cases) > 10

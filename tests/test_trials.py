@@ -4,7 +4,8 @@ blow-ups reported, unconverged trials kept, extreme stiffness and tiny N handled
 import numpy as np
 import pytest
 
-from mspackings.enumerate import Deposition, Scene, TimeStepError, relax, run_trials
+from mspackings.enumerate import (Deposition, Scene, TimeStepError, kernels_for, random_start,
+                                  relax, run_trials)
 
 
 def test_trials_are_deterministic_and_independent_of_the_batch_split():
@@ -43,6 +44,19 @@ def test_too_large_a_time_step_is_reported_not_returned():
     scene = Scene(n=3, width=2.65)
     with pytest.raises(TimeStepError, match="time_step: the integration blew up"):
         run_trials(scene, 0, range(1), Deposition(time_step=1.0))
+
+
+def test_an_integer_time_step_runs_as_the_float_one():
+    # an int dt would type the kernels' dt as int64: a compile of its own, and no cache reuse
+    scene = Scene(n=3, width=2.65)
+    dt = Deposition().step_size(scene)
+    assert type(Deposition(time_step=1).step_size(scene)) is float
+    assert type(dt) is float
+    start = random_start(scene, np.random.default_rng(0))
+    with pytest.raises(TimeStepError, match="dt = 1 is too large"):
+        relax(scene, start.copy(), Deposition(time_step=1))
+    signatures = kernels_for(scene).integrate.signatures
+    assert all(str(sig[3]) == "float64" for sig in signatures), signatures
 
 
 def test_unconverged_trials_are_returned_as_such():

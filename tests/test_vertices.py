@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from mspackings.enumerate import Scene
+from mspackings.enumerate import Scene, kernels_for
 from mspackings.enumerate.hard import (FORCE_TOL, GAP_TOL, Walker, classify_vertex,
                                        constraint_labels, constraints, default_ceiling,
                                        seed_vertex, trace_edge, vertex_forces,
@@ -43,6 +43,26 @@ def test_constraints_match_the_definitions_and_finite_differences(rng):
     assert len(gaps) == len(constraint_labels(4)) == 6 + 16
     np.testing.assert_allclose(gaps, hard_gaps(scene, pos, ceiling), atol=1e-14)
     np.testing.assert_allclose(jac, hard_fd_jacobian(scene, pos, ceiling), atol=1e-8)
+
+
+def test_wall_gaps_are_the_cells_distances_less_the_radius_to_the_bit(rng):
+    # one geometry: a hard wall gap is h - a_i with h the cell's distance to the wall, so it is
+    # negative exactly when the soft kernels (which test h < a_i) see an overlap
+    scene = Scene(n=4, width=3.1, ratio=1.4)
+    radius = 0.5 * scene.diameters
+    pos = np.stack([rng.uniform(0.4, 2.7, 4), rng.uniform(0.4, 3.0, 4)], 1)
+    pos[0] = radius[0], 1.0                          # touching the left wall exactly
+    pos[1, 0] = np.nextafter(scene.width - radius[1], np.inf)  # one ulp into the right wall
+    n_pairs = 6
+    gaps, _ = constraints(scene, pos, 7.0)
+    walls = gaps[n_pairs:n_pairs + 3 * 4].reshape(3, 4).T       # (disk, wall)
+    expected = scene.cell.wall_gaps(pos) - radius[:, None]
+    assert np.array_equal(walls, expected)
+    pairs = np.zeros((4, 4), dtype=bool)
+    overlapping = np.zeros((4, 3), dtype=bool)
+    kernels_for(scene).overlaps(pos, scene.params, pairs, overlapping)
+    assert np.array_equal(walls < 0.0, overlapping)
+    assert walls[0, 0] == 0.0 and walls[1, 1] < 0.0
 
 
 def test_classify_vertex_rules():

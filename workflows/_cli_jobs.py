@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import sys
 import time
 
@@ -176,4 +177,21 @@ def cmd_explore(args) -> int:
               f"{result.n_degenerate} degenerate and {result.n_failed} failed traces, "
               f"closed={result.closed}; {result.n_states} states ({result.explored_states} "
               f"explored); {result.wall_seconds:.1f} s, {result.traces_per_second:.0f} traces/s")
+        if not result.closed:
+            print(_open_walk_line(result))
     return 130 if result.stopped == "interrupted" else 0
+
+
+def _open_walk_line(result) -> str:
+    """What an open walk (stopped by --max-vertices or a signal) can say of the rest, and what
+    it cannot: the known frontier's time at this run's rate is a lower bound, since each
+    processed vertex may find new ones."""
+    head = (f"open walk: {result.vertices_done} of {result.n_vertices} vertices processed, "
+            f"frontier {result.frontier}")
+    if not result.vertices_done or not result.walk_seconds > 0:
+        return f"{head}; no vertex processed yet, so no rate to project with"
+    rate = result.vertices_done / result.walk_seconds
+    return (f"{head}; {rate:.1f} vertices/s over the walk; the frontier alone needs at least "
+            f"{result.frontier_seconds:.0f} s more at this rate; the total is unknown while "
+            f"the walk grows ({result.n_vertices / result.vertices_done:.2f} vertices found "
+            f"per vertex processed)")

@@ -67,6 +67,7 @@ class ExploreResult:
     stopped: str  # "done", "max-vertices" or "interrupted"
     closed: bool
     n_vertices: int
+    vertices_done: int  # processed: every edge traced; the rest is the frontier
     n_edges: int
     n_degenerate: int
     n_failed: int
@@ -85,10 +86,24 @@ class ExploreResult:
     def traces_per_second(self) -> float:
         return self.traces / self.walk_seconds if self.walk_seconds > 0 else math.nan
 
+    @property
+    def frontier(self) -> int:
+        """Vertices found and not yet processed."""
+        return self.n_vertices - self.vertices_done
+
+    @property
+    def frontier_seconds(self) -> float:
+        """Walk time the known frontier alone needs at this run's rate of processed vertices:
+        a lower bound on what is left while the walk is open (its frontier keeps growing)."""
+        if self.vertices_done == 0 or self.walk_seconds <= 0:
+            return math.nan
+        return self.frontier * self.walk_seconds / self.vertices_done
+
     def to_dict(self) -> dict:
         out = asdict(self)
         out["sampled_only"] = list(self.sampled_only)
-        return {**out, "traces_per_second": self.traces_per_second}
+        return {**out, "traces_per_second": self.traces_per_second, "frontier": self.frontier,
+                "frontier_seconds": self.frontier_seconds}
 
 
 def run_exploration(scene: Scene | dict | None, store, *, client=None,
@@ -162,7 +177,7 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
             stopped = run.run(seeds, max_vertices, saddles, escape, gamma_star)
         w, catalog = run.walker, run.catalog
         return ExploreResult(
-            str(writer.path), stopped, w.closed, len(w.vertices), len(w.edges),
+            str(writer.path), stopped, w.closed, len(w.vertices), w.next_vertex, len(w.edges),
             len(w.degenerate), len(w.failed), run.info["ms_vertices"],
             run.info["marginal_vertices"], catalog.n_states, sum(catalog.explored),
             tuple(catalog.sampled_only()), w.n_traces, run.wall_before + job.seconds(),

@@ -41,9 +41,13 @@ SIDES = Walls.walls + ("ceiling",)
 
 #: The constraints of one scene and ceiling as the compiled code reads them. Pair ``k`` joins
 #: disks ``pi[k] < pj[k]`` at contact distance ``contact[k]``; wall constraint ``w`` is
-#: ``wall_sign[w] * x[wall_coord[w]] + offset[w]`` (``x`` the flat positions).
+#: ``(wall_sign[w] * x[wall_coord[w]] + origin[w]) - radius[w]`` (``x`` the flat positions): the
+#: centre's distance to the plane less the disk's radius, rounded as the soft kernels round
+#: ``h - a_i`` with ``h`` the cell's compiled wall gap, so that a hard-disk contact and a soft
+#: one are one number.
 ConstraintArrays = namedtuple("ConstraintArrays",
-                              ["pi", "pj", "contact", "offset", "wall_coord", "wall_sign"])
+                              ["pi", "pj", "contact", "origin", "radius", "wall_coord",
+                               "wall_sign"])
 
 
 def side_constraint(n: int, side: str, disk: int) -> int:
@@ -71,7 +75,7 @@ def constraint_labels(n: int) -> tuple:
 
 
 class Constraints:
-    """The constraints of one scene and ceiling: index arrays, offsets, and their evaluation."""
+    """The constraints of one scene and ceiling: index arrays, wall planes, and their evaluation."""
 
     def __init__(self, scene, ceiling: float):
         n = scene.n
@@ -86,14 +90,15 @@ class Constraints:
         if len(planes) != len(SIDES):
             raise ValueError(f"boundary: the hard-disk walk needs {len(SIDES) - 1} plane walls "
                              f"({', '.join(SIDES[:-1])}), {scene.boundary!r} has {len(planes) - 1}")
-        offset = np.concatenate([origin - radius for _, _, origin in planes])
+        origin = np.repeat([origin for _, _, origin in planes], n)
         disks = np.arange(n)
         wall_coord = np.concatenate([2 * disks + axis for axis, _, _ in planes])
         wall_sign = np.repeat([sign for _, sign, _ in planes], n)
         self.arrays = ConstraintArrays(
             np.ascontiguousarray(self.i, dtype=np.int64), np.ascontiguousarray(self.j, dtype=np.int64),
             np.ascontiguousarray(0.5 * (scene.diameters[self.i] + scene.diameters[self.j])),
-            np.ascontiguousarray(offset, dtype=np.float64),
+            np.ascontiguousarray(origin, dtype=np.float64),
+            np.ascontiguousarray(np.tile(radius, len(planes)), dtype=np.float64),
             np.ascontiguousarray(wall_coord, dtype=np.int64),
             np.ascontiguousarray(wall_sign, dtype=np.float64))
         self.pair_index = -np.ones((n, n), dtype=np.intp)
@@ -153,8 +158,9 @@ def all_gaps(x, cons, out):
         dx = x[a] - x[b]
         dy = x[a + 1] - x[b + 1]
         out[k] = math.sqrt(dx * dx + dy * dy) - cons.contact[k]
-    for w in range(cons.offset.shape[0]):
-        out[n_pairs + w] = cons.wall_sign[w] * x[cons.wall_coord[w]] + cons.offset[w]
+    for w in range(cons.origin.shape[0]):
+        out[n_pairs + w] = (cons.wall_sign[w] * x[cons.wall_coord[w]] + cons.origin[w]) \
+            - cons.radius[w]
 
 
 @jit
@@ -190,7 +196,7 @@ def gap_rows(x, rows, n_rows, cons, jac, res):
         else:
             w = k - n_pairs
             jac[a, cons.wall_coord[w]] = cons.wall_sign[w]
-            g = cons.wall_sign[w] * x[cons.wall_coord[w]] + cons.offset[w]
+            g = (cons.wall_sign[w] * x[cons.wall_coord[w]] + cons.origin[w]) - cons.radius[w]
         res[a] = g
         if abs(g) > worst or g != g:
             worst = abs(g)
