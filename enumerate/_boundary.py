@@ -61,7 +61,8 @@ class Boundary:
     ``"bottom"``, which the network key colours), ``mirror_walls`` (where each wall goes under
     the mirror image), ``translations`` (the axes, 0 for x and 1 for y, along which a rigid
     shift of every disk costs nothing: the trivial zero modes of the dynamical matrix,
-    docs/model.md *MS rule*; :func:`register` sets ``zero_modes``, their number),
+    docs/model.md *MS rule*; ``zero_modes`` is their number, and no other kind of trivial mode
+    can be declared, since the compiled MS test discounts translations only),
     ``has_walls``, ``has_gravity`` and ``explorable`` (whether the hard-disk vertex
     walk of :mod:`mspackings.enumerate.hard` handles it: it needs plane walls
     (:meth:`wall_planes`, :meth:`centre_range`) and plain pair differences).
@@ -72,12 +73,17 @@ class Boundary:
     walls = ()
     mirror_walls = ()
     translations = ()
-    zero_modes = 0
     has_walls = True
     has_gravity = True
     explorable = False
     #: Set by :func:`register`: the integer the kernels specialise on.
     kernel_key = None
+
+    @property
+    def zero_modes(self) -> int:
+        """Number of trivial zero modes of the dynamical matrix: one per axis of
+        ``translations``."""
+        return len(self.translations)
 
     @classmethod
     def from_scene(cls, scene) -> "Boundary":
@@ -218,7 +224,11 @@ def register(name: str, boundary: type, *, displacement, wall_gaps, wall_normals
     if not set(translations) <= {0, 1} or len(set(translations)) != len(translations):
         raise ValueError(f"boundary: translations must be distinct axes among (0, 1) (x, y), "
                          f"got {translations}")
-    boundary.zero_modes = len(translations)
+    if boundary.zero_modes is not Boundary.zero_modes \
+            or boundary.trivial_modes is not Boundary.trivial_modes:
+        raise ValueError("boundary: trivial zero modes are declared as translations (axes "
+                         "among (0, 1)), not by zero_modes or trivial_modes, which the "
+                         "compiled MS test would not see")
     functions = (displacement, wall_gaps, wall_normals, start_x)
     digest = hashlib.sha256(str(name).encode())
     for function in functions:

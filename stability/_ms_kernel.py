@@ -26,11 +26,12 @@ MS, NOT_BALANCED, NEGATIVE, ZERO_MODE, NO_DISK = 0, 1, 2, 3, 4
 @jit_inline
 def _translation_weights(pairs, active, mass, translations, out):
     """``out[i]``: disk i's weight in the boundary's trivial zero modes, rigid shifts along the
-    axes of the bit mask ``translations`` (bit 0 x, bit 1 y), of the heaviest cluster of
-    active disks joined by pair contacts (the backbone's frame: a rattler is what moves
-    against the rest; docs/model.md, *MS rule*). Per axis that is ``(sqrt(m_i / M))^2`` for a
-    disk of the cluster (M its mass) and 0 elsewhere; all 0 when no two active disks touch.
-    Clusters are taken in the order of their lowest disk, the first of equal masses kept.
+    axes of the bit mask ``translations`` (bit 0 x, bit 1 y), of the heaviest cluster of two
+    or more active disks joined by pair contacts (the backbone's frame: a rattler is what
+    moves against the rest, and a lone disk is no backbone however heavy; docs/model.md,
+    *Rattlers*). Per axis that is ``(sqrt(m_i / M))^2`` for a disk of the cluster (M its mass)
+    and 0 elsewhere; all 0 when no two active disks touch. Clusters are taken in the order of
+    their lowest disk, the first of equal masses kept.
     """
     n = active.shape[0]
     root = np.arange(n)
@@ -56,12 +57,13 @@ def _translation_weights(pairs, active, mass, translations, out):
             size[r] += 1
     heaviest = -1
     for i in range(n):
-        if active[i] and root[i] == i and (heaviest < 0 or cluster_mass[i] > cluster_mass[heaviest]):
+        if active[i] and root[i] == i and size[i] >= 2 and (
+                heaviest < 0 or cluster_mass[i] > cluster_mass[heaviest]):
             heaviest = i
     n_axes = (translations & 1) + ((translations >> 1) & 1)
     for i in range(n):
         out[i] = 0.0
-        if heaviest >= 0 and size[heaviest] >= 2 and active[i] and root[i] == heaviest:
+        if heaviest >= 0 and active[i] and root[i] == heaviest:
             out[i] = n_axes * math.sqrt(mass[i] / cluster_mass[heaviest]) ** 2
 
 

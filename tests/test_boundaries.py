@@ -245,6 +245,19 @@ def test_a_disk_held_by_two_others_is_no_rattler_beside_a_real_one():
     assert_same_analysis(fast, numpy_analysis(scene, pos, None, np.inf))
 
 
+def test_a_lone_heavy_disk_is_the_rattler_not_the_backbone():
+    # a large disk (mass 2.25) alone on the floor and two small ones (mass 1 each) touching on
+    # the floor elsewhere: the pair is the backbone whose translation is trivial, the large
+    # disk slides against it and is the rattler, though it outweighs the pair
+    scene = _scene(n=3, ratio=1.5, width=4.0, gamma=1e-3)
+    assert scene.masses.tolist() == [1.0, 1.0, 2.25]
+    pos = np.array([[0.5, 0.4999], [1.4995, 0.4999], [3.0, 0.7499]])
+    fast = analyze(scene, pos, force_tolerance=np.inf)
+    assert fast.rattlers.tolist() == [False, False, True]
+    assert fast.stable and abs(fast.eigenvalues[0]) < 1e-12 * fast.eigenvalues[-1]
+    assert_same_analysis(fast, numpy_analysis(scene, pos, None, np.inf))
+
+
 def test_the_compiled_ms_test_discounts_the_translation_as_the_numpy_rounds_do():
     # relaxed trials (some MS, some with a rattler held by the translation's discount, some
     # unstable) and each at a threshold that drops the weak contacts
@@ -269,13 +282,19 @@ def test_register_refuses_an_inconsistent_boundary():
     class Modeless(periodic_x.PeriodicX):
         translations = (0, 0)
 
+    class OldStyle(periodic_x.PeriodicX):
+        zero_modes = 1
+
     fns = dict(displacement=periodic_x._displacement, wall_gaps=periodic_x._wall_gaps,
                wall_normals=periodic_x._wall_normals, start_x=periodic_x._start_x)
     with pytest.raises(ValueError, match="^boundary: walls must be distinct names among"):
         register_boundary("ceiling", Ceiling, **fns)
     with pytest.raises(ValueError, match=r"^boundary: translations must be distinct axes among \(0, 1\)"):
         register_boundary("modeless", Modeless, **fns)
-    assert "ceiling" not in BOUNDARIES and "modeless" not in BOUNDARIES
+    with pytest.raises(ValueError, match="^boundary: trivial zero modes are declared as "
+                                         "translations"):
+        register_boundary("old-style", OldStyle, **fns)
+    assert not {"ceiling", "modeless", "old-style"} & set(BOUNDARIES)
 
 
 def test_an_installed_package_offers_a_boundary_through_its_entry_point(monkeypatch):

@@ -433,18 +433,24 @@ def test_kill_9_at_random_moments_loses_nothing_committed(explored_n3, tmp_path,
     assert_same_store(path, store)
 
 
-def test_an_open_walk_reports_its_frontier_and_a_lower_bound_on_its_time(tmp_path):
+def test_an_open_walk_reports_its_frontier_and_this_runs_rate(tmp_path):
     from mspackings.workflows._cli_jobs import _open_walk_line
-    result = run_exploration(N3, tmp_path / "o", workers=1, max_vertices=20, saddles=False,
-                             escape=False, gamma_star=False)
-    assert result.stopped == "max-vertices" and not result.closed
-    assert result.frontier == result.n_vertices - result.vertices_done > 0
-    assert result.vertices_done > 0 and 0 < result.frontier_seconds < math.inf
-    # the bound is the frontier at the walk's mean time a processed vertex
-    per_vertex = result.walk_seconds / result.vertices_done
-    assert result.frontier_seconds == pytest.approx(result.frontier * per_vertex)
-    assert "needs at least" in _open_walk_line(result)
-    assert "no rate" in _open_walk_line(dataclasses.replace(result, vertices_done=0))
+    store = tmp_path / "o"
+    first = run_exploration(N3, store, workers=1, max_vertices=20, saddles=False,
+                            escape=False, gamma_star=False)
+    assert first.stopped == "max-vertices" and not first.closed
+    assert first.frontier == first.n_vertices - first.vertices_done > 0
+    assert first.run_vertices_done == first.vertices_done > 0
+    assert 0 < first.frontier_seconds < math.inf and "would take about" in _open_walk_line(first)
+    # a resumed run's rate counts only the vertices it processed in its own walk time
+    again = run_exploration(None, store, workers=1, max_vertices=40, saddles=False,
+                            escape=False, gamma_star=False)
+    assert again.run_vertices_done == again.vertices_done - first.vertices_done > 0
+    assert again.frontier_seconds == pytest.approx(
+        again.frontier * again.walk_seconds / again.run_vertices_done)
+    idle = dataclasses.replace(again, run_vertices_done=0)
+    assert math.isnan(idle.frontier_seconds) and "no rate" in _open_walk_line(idle)
+    assert idle.to_dict()["frontier_seconds"] is None
 
 
 def test_sampled_only_states_are_reported_and_seed_a_further_walk(explored_n4, client, tmp_path,

@@ -130,6 +130,34 @@ def test_chains_of_rattlers_are_removed_round_by_round():
     assert rattler.all() and lam is None  # disk 0 had three contacts: a later round took it
 
 
+@pytest.mark.parametrize("translations", [(0,), (1,), (0, 1)])
+def test_translation_weights_are_the_oracles_trivial_modes(rng, translations):
+    # random contact graphs over random active sets, masses with ties (clusters of equal mass,
+    # lone disks heavier than pairs): the compiled cluster choice and weights against scipy's
+    # components and NumPy's projection
+    from types import SimpleNamespace
+
+    from mspackings.enumerate import Boundary
+    from mspackings.stability._ms_kernel import _translation_weights
+    from naive.stability import trivial_modes
+    mask = sum(1 << axis for axis in translations)
+    cell = SimpleNamespace(translations=translations, zero_modes=len(translations))
+    cell.trivial_modes = lambda m: Boundary.trivial_modes(cell, m)
+    for _ in range(300):
+        n = int(rng.integers(1, 8))
+        masses = rng.choice([1.0, 1.96, 4.0], n)
+        scene = SimpleNamespace(n=n, masses=masses, cell=cell)
+        every = np.array([(i, j) for i in range(n) for j in range(i + 1, n)], dtype=np.int64)
+        pairs = every[rng.random(len(every)) < 0.3].reshape(-1, 2)
+        active = rng.random(n) < 0.8
+        out = np.empty(n)
+        _translation_weights(pairs, active, masses, mask, out)
+        modes = trivial_modes(scene, pairs, active)
+        expected = np.zeros(n)
+        expected[active] = (modes ** 2).reshape(-1, 2, len(translations)).sum(axis=(1, 2))
+        np.testing.assert_allclose(out, expected, rtol=4 * np.finfo(float).eps, atol=0)
+
+
 def test_compiled_ms_test_against_the_numpy_rounds():
     """analyze (the compiled MS test) against the NumPy rounds, its plain reference, on relaxed
     trials (about one in ten holds rattlers) and on the outcomes simple packings give: not

@@ -53,6 +53,10 @@ def test_wall_gaps_are_the_cells_distances_less_the_radius_to_the_bit(rng):
     pos = np.stack([rng.uniform(0.4, 2.7, 4), rng.uniform(0.4, 3.0, 4)], 1)
     pos[0] = radius[0], 1.0                          # touching the left wall exactly
     pos[1, 0] = np.nextafter(scene.width - radius[1], np.inf)  # one ulp into the right wall
+    # at x = fl(width - a) the gap is width - x - a, a rounding error of width - a: the folded
+    # form -x + fl(width - a) would give exactly 0 there, whatever the soft kernels see
+    pos[3, 0] = scene.width - radius[3]
+    assert (scene.width - pos[3, 0]) - radius[3] != 0.0
     n_pairs = 6
     gaps, _ = constraints(scene, pos, 7.0)
     walls = gaps[n_pairs:n_pairs + 3 * 4].reshape(3, 4).T       # (disk, wall)
@@ -62,7 +66,7 @@ def test_wall_gaps_are_the_cells_distances_less_the_radius_to_the_bit(rng):
     overlapping = np.zeros((4, 3), dtype=bool)
     kernels_for(scene).overlaps(pos, scene.params, pairs, overlapping)
     assert np.array_equal(walls < 0.0, overlapping)
-    assert walls[0, 0] == 0.0 and walls[1, 1] < 0.0
+    assert walls[0, 0] == 0.0 and walls[1, 1] < 0.0 and walls[3, 1] != 0.0
 
 
 def test_classify_vertex_rules():

@@ -184,14 +184,14 @@ def cmd_explore(args) -> int:
 
 def _open_walk_line(result) -> str:
     """What an open walk (stopped by --max-vertices or a signal) can say of the rest, and what
-    it cannot: the known frontier's time at this run's rate is a lower bound, since each
-    processed vertex may find new ones."""
+    it cannot: the known frontier's time at this run's mean time a vertex, while each vertex
+    processed may find new ones."""
     head = (f"open walk: {result.vertices_done} of {result.n_vertices} vertices processed, "
             f"frontier {result.frontier}")
-    if not result.vertices_done or not result.walk_seconds > 0:
-        return f"{head}; no vertex processed yet, so no rate to project with"
-    rate = result.vertices_done / result.walk_seconds
-    return (f"{head}; {rate:.1f} vertices/s over the walk; the frontier alone needs at least "
-            f"{result.frontier_seconds:.0f} s more at this rate; the total is unknown while "
-            f"the walk grows ({result.n_vertices / result.vertices_done:.2f} vertices found "
+    if math.isnan(result.frontier_seconds):
+        return f"{head}; this run processed no vertex, so there is no rate to estimate with"
+    rate = result.run_vertices_done / result.walk_seconds
+    return (f"{head}; {rate:.1f} vertices/s in this run; the known frontier alone would take "
+            f"about {result.frontier_seconds:.0f} s more at that rate, and the walk more, "
+            f"since it grows ({result.n_vertices / result.vertices_done:.2f} vertices found "
             f"per vertex processed)")

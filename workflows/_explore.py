@@ -68,6 +68,7 @@ class ExploreResult:
     closed: bool
     n_vertices: int
     vertices_done: int  # processed: every edge traced; the rest is the frontier
+    run_vertices_done: int  # of those, processed by this run (in walk_seconds)
     n_edges: int
     n_degenerate: int
     n_failed: int
@@ -93,17 +94,19 @@ class ExploreResult:
 
     @property
     def frontier_seconds(self) -> float:
-        """Walk time the known frontier alone needs at this run's rate of processed vertices:
-        a lower bound on what is left while the walk is open (its frontier keeps growing)."""
-        if self.vertices_done == 0 or self.walk_seconds <= 0:
+        """Walk time the known frontier alone would take at this run's mean time a processed
+        vertex (NaN when this run processed none): an estimate of the known part of what is
+        left, while the frontier of an open walk keeps growing."""
+        if self.run_vertices_done == 0 or not self.walk_seconds > 0:
             return math.nan
-        return self.frontier * self.walk_seconds / self.vertices_done
+        return self.frontier * self.walk_seconds / self.run_vertices_done
 
     def to_dict(self) -> dict:
         out = asdict(self)
         out["sampled_only"] = list(self.sampled_only)
+        estimate = self.frontier_seconds
         return {**out, "traces_per_second": self.traces_per_second, "frontier": self.frontier,
-                "frontier_seconds": self.frontier_seconds}
+                "frontier_seconds": None if math.isnan(estimate) else estimate}
 
 
 def run_exploration(scene: Scene | dict | None, store, *, client=None,
@@ -177,7 +180,8 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
             stopped = run.run(seeds, max_vertices, saddles, escape, gamma_star)
         w, catalog = run.walker, run.catalog
         return ExploreResult(
-            str(writer.path), stopped, w.closed, len(w.vertices), w.next_vertex, len(w.edges),
+            str(writer.path), stopped, w.closed, len(w.vertices), w.next_vertex,
+            w.next_vertex - run.resumed_at_vertex, len(w.edges),
             len(w.degenerate), len(w.failed), run.info["ms_vertices"],
             run.info["marginal_vertices"], catalog.n_states, sum(catalog.explored),
             tuple(catalog.sampled_only()), w.n_traces, run.wall_before + job.seconds(),

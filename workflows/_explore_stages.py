@@ -58,6 +58,7 @@ class Exploration:
             self.saddle_rows = restore_saddles(stored.explore)
             self.seeded = list(self.info.get("seeded_states", []))
         self._reached = {int(k) for k in np.flatnonzero(self.catalog.explored)}
+        self.resumed_at_vertex = self.walker.next_vertex  # this run's rate counts from here
 
     @property
     def interrupted(self) -> bool:

@@ -29,7 +29,8 @@ def trivial_modes(scene, pairs, active) -> np.ndarray:
     physical one (a rattler is what moves against the rest): the translation of the heaviest
     connected cluster of the active disks' pair contacts, which is a zero mode because no
     contact ties it to the other disks (the boundary's walls resist no trivial mode). A lone
-    disk is no cluster: when no two disks touch nothing is discounted.
+    disk is no cluster (however heavy, it is what moves against a touching pair): when no two
+    disks touch nothing is discounted.
     """
     idx = np.flatnonzero(active)
     where = np.full(scene.n, -1)
@@ -39,11 +40,12 @@ def trivial_modes(scene, pairs, active) -> np.ndarray:
                        shape=(idx.size, idx.size))
     _, label = connected_components(graph, directed=False)
     mass = scene.masses[idx]
-    heaviest = np.argmax(np.bincount(label, weights=mass))
-    cluster = label == heaviest
     out = np.zeros((2 * idx.size, scene.cell.zero_modes))
-    if cluster.sum() < 2:
+    cluster_mass = np.bincount(label, weights=mass).astype(float)  # float even with no disk
+    cluster_mass[np.bincount(label) < 2] = -np.inf  # a lone disk is no backbone
+    if not np.isfinite(cluster_mass).any():
         return out  # no two disks touch: each lone disk moves against the others, none is kept
+    cluster = label == np.argmax(cluster_mass)
     rows = np.repeat(2 * np.flatnonzero(cluster), 2) + np.tile([0, 1], int(cluster.sum()))
     out[rows] = scene.cell.trivial_modes(mass[cluster])
     return out
@@ -104,7 +106,8 @@ def numpy_analysis(scene, pos, contact_force, force_tolerance) -> Analysis:
     lam0 = zero_tolerance(scene.gamma, max(abs(lam[0]), abs(lam[-1])))
     if lam[0] < -lam0:
         return Analysis(False, rattler, lam, pairs, walls, NEGATIVE, worst, names)
-    if lam[scene.cell.zero_modes] <= lam0:  # beyond the boundary's trivial zero modes
+    # beyond the boundary's trivial zero modes
+    if lam.size <= scene.cell.zero_modes or lam[scene.cell.zero_modes] <= lam0:
         return Analysis(False, rattler, lam, pairs, walls, ZERO_MODE, worst, names)
     return Analysis(True, rattler, lam, pairs, walls, None, worst, names)
 
