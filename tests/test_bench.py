@@ -99,3 +99,21 @@ def test_bad_benchmark_options_are_refused(capsys, argv, message):
     with pytest.raises(SystemExit) as err:
         bench.main(argv)
     assert err.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_walk_benchmark_measures_both_sides_and_bounds_the_speedup_by_the_merge():
+    from mspackings.enumerate import Scene
+    out = io.StringIO()
+    costs = bench.walk_costs(scene=Scene(n=3, width=2.65), repeats=1, out=out)
+    text = out.getvalue()
+    assert costs["edges"] == 210 and costs["trace_us"] > 0 and costs["merge_us"] > 0
+    speedup, share = costs["speedup"], costs["client_share"]
+    assert speedup[1] == 1.0
+    # more workers never slow the walk, and never beyond what the serial merge allows
+    ceiling = max(costs["trace_us"], costs["merge_us"]) / costs["merge_us"]
+    counts = sorted(speedup)
+    assert all(speedup[a] <= speedup[b] <= ceiling * (1 + 1e-12) for a, b in zip(counts, counts[1:]))
+    assert all(0 < share[w] <= 1 for w in counts)
+    for workers in bench.PROJECTED_WORKERS:
+        assert re.search(rf"^\s+{workers}\s+[\d.]+\s+[\d.]+x\s+\d+ %$", text, re.M), workers
+    assert "assumptions:" in text and "ceiling on any cluster" in text

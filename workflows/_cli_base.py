@@ -8,7 +8,7 @@ __all__ = ["PROG", "BENCHMARKS", "SCENE_OPTIONS", "UsageError"]
 PROG = "mspackings"
 #: The benchmarks of ``mspackings.workflows.bench``, by name; the benchmark module takes its
 #: choices from this.
-BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change")
+BENCHMARKS = ("deposit", "scaling", "vibrated", "distribution", "timestep", "change", "walk")
 #: The Scene options of the commands that make a store (the defaults: ``_validate.DEFAULT_SCENE``).
 SCENE_OPTIONS = ("n", "width", "height", "ratio", "gamma", "fmax")
 

@@ -30,6 +30,10 @@ against ms per deposition trial, the time step's effect on the state distributio
 ``scaling`` (:mod:`._bench_scaling`): trials per second of a campaign on 1 and on 2 local
 workers (N = 7), and the share of wall time the client spends merging and committing.
 
+``walk [--scene n5|n7]`` (:mod:`._bench_walk`): the hard-disk walk (width 2.65, N = 5 by
+default) in one process, the cost of an edge on a worker (trace task) and on the client (the
+ordered merge, replayed), and the speed-up with the worker count those two costs allow.
+
 Timings are medians over interleaved chunks (the machines are shared and noisy); ratios are
 what to quote. The statistics are :mod:`._estimators`'.
 """
@@ -45,11 +49,13 @@ from ._bench_engine import (SPEED_SCENES, STEP_SCENES, TIME_STEPS, deposit, spee
 from ._bench_scaling import scaling
 from ._bench_states import CHANGE_FORCE_SLACK, change, distribution
 from ._bench_vibrated import vibrated
+from ._bench_walk import PROJECTED_WORKERS, WALK_SCENES, walk_costs
 from ._cli_base import BENCHMARKS
 
 __all__ = ["RUNNERS", "main", "machine", "SCENE", "DISTRIBUTION_SCENES", "SPEED_SCENES",
            "STEP_SCENES", "TIME_STEPS", "CHANGE_FORCE_SLACK", "speed", "stages", "step_cost",
-           "deposit", "time_steps", "distribution", "change", "vibrated", "scaling"]
+           "deposit", "time_steps", "distribution", "change", "vibrated", "scaling", "walk_costs",
+           "WALK_SCENES", "PROJECTED_WORKERS"]
 
 
 def _given(args, **names) -> dict:
@@ -69,6 +75,7 @@ RUNNERS = {
     "distribution": lambda a: distribution(**_given(a, scene="which", trials="trials")),
     "timestep": lambda a: time_steps(**_given(a, trials="trials")),
     "change": lambda a: change(a.before, **_given(a, scene="which", trials="trials")),
+    "walk": lambda a: walk_costs(**_given(a, scene="which")),
 }
 
 
@@ -80,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="trials (vibrated: cycles per chain); default the benchmark's own")
     parser.add_argument("--scene", choices=sorted(DISTRIBUTION_SCENES), default=None,
                         help="distribution and change: the scene (n5: width 2.65, height 6; "
-                             "n7: the square cell; default n7)")
+                             "n7: the square cell; default n7); walk: N = 5 or 7 at width "
+                             "2.65 (default n5)")
     parser.add_argument("--before", default=None,
                         help="change: a folder holding an earlier commit's enumerate/ (made by "
                              "git archive REV enumerate | tar -x -C FOLDER)")
@@ -97,6 +105,8 @@ def main(argv=None) -> int:
         parser.error("change needs --before FOLDER")
     if args.what != "change" and args.before is not None:
         parser.error(f"--before: only change takes it, not {args.what}")
+    if args.what == "walk" and args.trials is not None:
+        parser.error("--trials: walk takes none (it walks its scene to the end)")
     RUNNERS[args.what](args)
     return 0
 
