@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from mspackings.workflows import bench
+from mspackings.workflows._cli_base import UsageError
 
 
 def collect():
@@ -58,7 +59,7 @@ def test_vibrated_benchmark_runs_and_reports_each_table():
 
 
 def test_change_refuses_a_folder_without_an_engine(tmp_path):
-    with pytest.raises(SystemExit, match="--before: .* holds no enumerate/__init__.py"):
+    with pytest.raises(UsageError, match="--before: .* holds no enumerate/__init__.py"):
         bench.change(str(tmp_path), trials=1)
 
 
@@ -94,11 +95,16 @@ def test_each_benchmark_gets_the_options_it_takes(monkeypatch, argv, called):
     (["change"], "change needs --before FOLDER"),
     (["deposit", "--before", "/x"], "--before: only change takes it"),
     (["deposit", "--trials", "0"], "--trials must be an integer >= 1"),
+    (["walk", "--trials", "3"], "--trials: walk takes none"),
+    (["walk", "--scene", "n9"], "invalid choice: 'n9'"),
 ])
-def test_bad_benchmark_options_are_refused(capsys, argv, message):
-    with pytest.raises(SystemExit) as err:
+def test_bad_benchmark_options_are_refused_in_one_line(capsys, argv, message):
+    with pytest.raises(UsageError, match=re.escape(message)):
         bench.main(argv)
-    assert err.value.code == 2 and message in capsys.readouterr().err
+    from mspackings.workflows import cli
+    assert cli.main(["bench", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mspackings: error: ") and message in err and err.count("\n") == 1
 
 
 def test_walk_benchmark_measures_both_sides_and_bounds_the_speedup_by_the_merge():

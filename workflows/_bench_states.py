@@ -19,6 +19,7 @@ from mspackings.enumerate import Deposition, Scene, run_trials
 from mspackings.stability import SpectrumIndex
 
 from ._bench_common import DISTRIBUTION_SCENES, machine, printer, state_ids
+from ._cli_base import UsageError
 from ._estimators import chi_square, outcome_counts, sampling_level, total_variation
 
 __all__ = ["CHANGE_FORCE_SLACK", "distribution", "change", "load_engine"]
@@ -82,7 +83,7 @@ def load_engine(folder):
     root = Path(folder) / "enumerate"
     init = root / "__init__.py"
     if not init.is_file():
-        raise SystemExit(f"--before: {folder!s} holds no enumerate/__init__.py; make it with "
+        raise UsageError(f"--before: {folder!s} holds no enumerate/__init__.py; make it with "
                          f"git archive REV enumerate | tar -x -C {folder!s}")
     name = "mspackings_before_enumerate"
     spec = importlib.util.spec_from_file_location(name, init,

@@ -74,7 +74,8 @@ def _replay(scene, ceiling, merged) -> float:
     for traces, keys in merged:
         walker.process(traces, tracer=_no_tracer, keys=keys)
     seconds = time.perf_counter() - t
-    assert walker.closed
+    if not walker.closed:
+        raise RuntimeError("the replayed merge did not close the walk it recorded")
     return seconds
 
 
@@ -96,8 +97,12 @@ def walk_costs(which: str = "n5", repeats: int = 3, out=None, scene: Scene | Non
     -------
     dict
         ``trace_us`` and ``merge_us`` (medians, per traced edge), ``edges`` (the traces), and
-        ``speedup`` and
-        ``client_share`` by worker count.
+        ``speedup`` and ``client_share`` by worker count.
+
+    Notes
+    -----
+    The recording keeps every trace in memory for the replay (the N = 7 walk, 786,034 traces,
+    ran on a 24 GiB host).
     """
     say = printer(out)
     if scene is None:

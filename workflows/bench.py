@@ -50,7 +50,7 @@ from ._bench_scaling import scaling
 from ._bench_states import CHANGE_FORCE_SLACK, change, distribution
 from ._bench_vibrated import vibrated
 from ._bench_walk import PROJECTED_WORKERS, WALK_SCENES, walk_costs
-from ._cli_base import BENCHMARKS
+from ._cli_base import BENCHMARKS, UsageError
 
 __all__ = ["RUNNERS", "main", "machine", "SCENE", "DISTRIBUTION_SCENES", "SPEED_SCENES",
            "STEP_SCENES", "TIME_STEPS", "CHANGE_FORCE_SLACK", "speed", "stages", "step_cost",
@@ -79,9 +79,16 @@ RUNNERS = {
 }
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad options are a :class:`UsageError` (one line, exit 2), as on the command line."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The benchmarks' own parser (``mspackings bench`` hands its options on to it)."""
-    parser = argparse.ArgumentParser(prog="python -m mspackings.workflows.bench")
+    parser = _Parser(prog="python -m mspackings.workflows.bench")
     parser.add_argument("what", choices=BENCHMARKS)
     parser.add_argument("--trials", type=int, default=None,
                         help="trials (vibrated: cycles per chain); default the benchmark's own")
@@ -96,7 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Run one benchmark; its tables go to standard output."""
+    """Run one benchmark; its tables go to standard output. Bad options raise
+    :class:`UsageError` (``mspackings bench`` prints it as one line and exits 2)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.trials is not None and args.trials < 1:
@@ -112,4 +120,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except UsageError as exc:
+        print(f"python -m mspackings.workflows.bench: error: {exc}", file=sys.stderr)
+        sys.exit(2)
