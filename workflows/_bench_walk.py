@@ -17,7 +17,7 @@ from mspackings.enumerate import Scene
 from mspackings.enumerate.hard import Walker, default_ceiling
 
 from ._bench_common import machine, printer
-from ._explore_tasks import DEFAULT_SEEDS, default_seeds, trace_task
+from ._explore_tasks import DEFAULT_SEEDS, default_seeds, trace_jobs, trace_task
 
 __all__ = ["walk_costs", "WALK_SCENES", "PROJECTED_WORKERS"]
 
@@ -49,12 +49,7 @@ def _record(scene, ceiling):
     submitted = walker.next_vertex
     while not walker.closed:
         if walker.next_vertex not in ahead:
-            jobs, count = [], 0
-            while submitted < len(walker.vertices) and count < CHUNK:
-                drops = walker.pending(submitted)
-                jobs.append((submitted, walker.vertices[submitted], drops))
-                count += len(drops)
-                submitted += 1
+            jobs, submitted = trace_jobs(walker, submitted, CHUNK)
             t = time.perf_counter()
             for vid, traces, keys in trace_task(scene_dict, ceiling, True, jobs):
                 ahead[vid] = (traces, keys)

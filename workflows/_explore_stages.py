@@ -14,7 +14,7 @@ from mspackings.stability import degenerate_bases
 
 from ._catalog import Catalog
 from ._explore_tasks import (carry_task, default_seeds, escape_task, gamma_star_task,
-                             saddle_task, trace_task)
+                             saddle_task, trace_jobs, trace_task)
 from ._rate import RecentRate
 from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, FIRST_REACH, NOT_CARRIED
 from ._walk_store import SaddleRows, restore_saddles, restore_walk, walk_rows
@@ -177,12 +177,7 @@ class Exploration:
                     ok = False
                     break
                 while len(in_flight) < limit and submitted < len(w.vertices):
-                    jobs, count = [], 0
-                    while submitted < len(w.vertices) and count < self.chunk:
-                        drops = w.pending(submitted)
-                        jobs.append((submitted, w.vertices[submitted], drops))
-                        count += len(drops)
-                        submitted += 1
+                    jobs, submitted = trace_jobs(w, submitted, self.chunk)
                     future = self.job.client.submit(trace_task, self.scene_dict, self.ceiling,
                                                     self.mirror, jobs, pure=False)
                     in_flight[future] = [vid for vid, _, _ in jobs]

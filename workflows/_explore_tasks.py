@@ -11,7 +11,8 @@ from mspackings.stability import escape_moves, saddles_of, soften, stiffness_thr
 
 from ._batch import classify_packing
 
-__all__ = ["default_seeds", "DEFAULT_SEEDS", "trace_task", "carry_task", "saddle_task",
+__all__ = ["default_seeds", "DEFAULT_SEEDS", "trace_jobs", "trace_task", "carry_task",
+           "saddle_task",
            "escape_task", "gamma_star_task"]
 
 #: Deposition seeds of a new walk (drop orders, see :func:`default_seeds`).
@@ -53,6 +54,19 @@ def default_seeds(scene: Scene, count: int = DEFAULT_SEEDS, ceiling: float | Non
         else:
             out.append(vertex)
     return out, degenerate
+
+
+def trace_jobs(walker, start: int, chunk: int):
+    """The next trace task's jobs: ``[(vertex id, Vertex, drops)]`` for the vertices from
+    ``start`` on, until they hold ``chunk`` untraced edges or the found vertices run out; and
+    the id after the last."""
+    jobs, count = [], 0
+    while start < len(walker.vertices) and count < chunk:
+        drops = walker.pending(start)
+        jobs.append((start, walker.vertices[start], drops))
+        count += len(drops)
+        start += 1
+    return jobs, start
 
 
 # --- tasks (plain arguments, run on workers) ---------------------------------------------
