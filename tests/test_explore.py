@@ -236,20 +236,21 @@ def test_stored_saddles_are_index_1_points_above_the_states_they_join(explored_n
 
 @pytest.mark.slow  # a walk on a cluster
 def test_keys_from_the_trace_task_are_the_walkers_and_give_the_same_walk():
-    from mspackings.enumerate.hard import Walker, seed_vertex, walk
+    from mspackings.enumerate.hard import Walker, seed_vertex, trace_jobs, walk
     from mspackings.workflows._explore_tasks import trace_task
     plain = walk(N3, [seed_vertex(N3)], mirror=True)
     keyed = Walker(N3, plain.ceiling, True)
     keyed.add_seed(seed_vertex(N3))
     while not keyed.closed:
         vid = keyed.next_vertex
-        [(got, traces, keys)] = trace_task(N3.to_dict(), keyed.ceiling, True,
-                                           [(vid, keyed.vertices[vid], keyed.pending(vid))])
-        assert got == vid
-        assert keys == {k: keyed.key(t.vertex) for k, t in traces.items()
-                        if t.status == "vertex"}
-        assert keyed.process(traces, keys=keys)
-    assert len(keyed.vertices) == len(plain.vertices) and keyed.edges == list(plain.edges)
+        jobs, _ = trace_jobs(keyed, vid, 1)
+        batch = trace_task(N3.to_dict(), keyed.ceiling, True, jobs)
+        assert (batch.first_vertex, batch.end_vertex) == (vid, vid + 1)
+        for row in range(len(batch)):
+            if batch.status[row] == 0:
+                assert batch.key[row] == keyed.key(batch.vertex(row))
+        assert keyed.process_batch(batch)
+    assert len(keyed.vertices) == len(plain.vertices) and list(keyed.edges) == list(plain.edges)
     for a, b in zip(keyed.vertices, plain.vertices):
         assert np.array_equal(a.positions, b.positions) and a.active == b.active
 

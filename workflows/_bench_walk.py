@@ -10,14 +10,15 @@ more; its assumptions are printed with it.
 
 from __future__ import annotations
 
+import pickle
 import statistics
 import time
 
 from mspackings.enumerate import Scene
-from mspackings.enumerate.hard import Walker, default_ceiling
+from mspackings.enumerate.hard import Walker, default_ceiling, trace_jobs
 
 from ._bench_common import machine, printer
-from ._explore_tasks import DEFAULT_SEEDS, default_seeds, trace_jobs, trace_task
+from ._explore_tasks import DEFAULT_SEEDS, default_seeds, trace_task
 
 __all__ = ["walk_costs", "WALK_SCENES", "PROJECTED_WORKERS"]
 
@@ -36,38 +37,32 @@ def _new_walker(scene, ceiling):
     return walker
 
 
-def _no_tracer(*_):
-    raise RuntimeError("the replayed merge met an edge the recording did not trace")
-
-
 def _record(scene, ceiling):
     """The walk in one process, traced in tasks of ``CHUNK`` edges as the exploration submits
-    them: (seconds in trace tasks, seconds merging, edges, [(traces, keys)] in merge order)."""
+    them: (seconds in trace tasks, seconds merging, edges, the tasks' pickled batches in merge
+    order)."""
     walker, scene_dict = _new_walker(scene, ceiling), scene.to_dict()
-    ahead, merged = {}, []
+    merged = []
     trace_seconds = merge_seconds = 0.0
-    submitted = walker.next_vertex
     while not walker.closed:
-        if walker.next_vertex not in ahead:
-            jobs, submitted = trace_jobs(walker, submitted, CHUNK)
-            t = time.perf_counter()
-            for vid, traces, keys in trace_task(scene_dict, ceiling, True, jobs):
-                ahead[vid] = (traces, keys)
-            trace_seconds += time.perf_counter() - t
-        traces, keys = ahead.pop(walker.next_vertex)
+        jobs, _ = trace_jobs(walker, walker.next_vertex, CHUNK)
         t = time.perf_counter()
-        walker.process(traces, tracer=_no_tracer, keys=keys)
+        batch = trace_task(scene_dict, ceiling, True, jobs)
+        trace_seconds += time.perf_counter() - t
+        t = time.perf_counter()
+        walker.process_batch(batch)
         merge_seconds += time.perf_counter() - t
-        merged.append((traces, keys))
+        merged.append(pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL))
     return trace_seconds, merge_seconds, walker.n_traces, merged
 
 
 def _replay(scene, ceiling, merged) -> float:
-    """Seconds the client's merge takes over a recorded walk (seeds excluded)."""
+    """Seconds the client takes to unpickle and merge a recorded walk's batches (seeds
+    excluded)."""
     walker = _new_walker(scene, ceiling)
     t = time.perf_counter()
-    for traces, keys in merged:
-        walker.process(traces, tracer=_no_tracer, keys=keys)
+    for pickled in merged:
+        walker.process_batch(pickle.loads(pickled))
     seconds = time.perf_counter() - t
     if not walker.closed:
         raise RuntimeError("the replayed merge did not close the walk it recorded")
@@ -96,8 +91,8 @@ def walk_costs(which: str = "n5", repeats: int = 3, out=None, scene: Scene | Non
 
     Notes
     -----
-    The recording keeps every trace in memory for the replay (the N = 7 walk, 786,034 traces,
-    ran on a 24 GiB host).
+    The recording keeps every task's pickled batch in memory for the replay (about 150 bytes
+    a trace at N = 7).
     """
     say = printer(out)
     if scene is None:
@@ -118,7 +113,8 @@ def walk_costs(which: str = "n5", repeats: int = 3, out=None, scene: Scene | Non
     say(f"  {edges} traces; a worker's trace task: {t_trace:.1f} us an edge (median of "
         f"{repeats}: {', '.join(f'{v:.1f}' for v in traced)}), the trace and the end "
         f"vertex's solve and key, one core")
-    say(f"  the client's ordered merge: {t_merge:.1f} us an edge (median of {repeats} replays: "
+    say(f"  the client's ordered merge, its batches unpickled: {t_merge:.1f} us an edge "
+        f"(median of {repeats} replays: "
         f"{', '.join(f'{v:.1f}' for v in replays)}; {statistics.median(merged_during):.1f} "
         f"while recording)")
     say("  projected walk on W workers: at least max(t_trace / W, t_merge) an edge")

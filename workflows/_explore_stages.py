@@ -9,12 +9,12 @@ import time
 
 import numpy as np
 
-from mspackings.enumerate.hard import Walker, seed_from_packing
+from mspackings.enumerate.hard import Walker, seed_from_packing, trace_jobs
 from mspackings.stability import degenerate_bases
 
 from ._catalog import Catalog
 from ._explore_tasks import (carry_task, default_seeds, escape_task, gamma_star_task,
-                             saddle_task, trace_jobs, trace_task)
+                             saddle_task, trace_task)
 from ._rate import RecentRate
 from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, FIRST_REACH, NOT_CARRIED
 from ._walk_store import SaddleRows, restore_saddles, restore_walk, walk_rows
@@ -180,21 +180,22 @@ class Exploration:
                     jobs, submitted = trace_jobs(w, submitted, self.chunk)
                     future = self.job.client.submit(trace_task, self.scene_dict, self.ceiling,
                                                     self.mirror, jobs, pure=False)
-                    in_flight[future] = [vid for vid, _, _ in jobs]
+                    in_flight[future] = jobs.first_vertex
                 t = time.perf_counter()
                 while w.next_vertex in ahead:
-                    traces, keys = ahead.pop(w.next_vertex)
-                    if not w.process(traces, max_vertices=max_vertices, keys=keys):
+                    if not w.process_batch(ahead.pop(w.next_vertex), max_vertices):
                         ok = False
                         break
                 self.client_seconds += time.perf_counter() - t
                 if not ok or w.closed:
                     break
                 done, _ = wait(list(in_flight), return_when="FIRST_COMPLETED")
+                t = time.perf_counter()
                 for future in done:
                     in_flight.pop(future)
-                    for vid, traces, keys in future.result():
-                        ahead[vid] = (traces, keys)
+                    batch = future.result()
+                    ahead[batch.first_vertex] = batch
+                self.client_seconds += time.perf_counter() - t
                 self._report("walk", rate.update(w.n_traces, time.perf_counter()))
                 self._maybe_commit()
         finally:

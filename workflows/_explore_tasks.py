@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 
 from mspackings.enumerate import Scene
-from mspackings.enumerate.hard import VertexKeys, deposit_hard, trace_edge, vertex_from_positions
+from mspackings.enumerate.hard import deposit_hard, trace_batch, vertex_from_positions
 from mspackings.stability import escape_moves, saddles_of, soften, stiffness_threshold
 
 from ._batch import classify_packing
 
-__all__ = ["default_seeds", "DEFAULT_SEEDS", "trace_jobs", "trace_task", "carry_task",
+__all__ = ["default_seeds", "DEFAULT_SEEDS", "trace_task", "carry_task",
            "saddle_task",
            "escape_task", "gamma_star_task"]
 
@@ -56,32 +56,13 @@ def default_seeds(scene: Scene, count: int = DEFAULT_SEEDS, ceiling: float | Non
     return out, degenerate
 
 
-def trace_jobs(walker, start: int, chunk: int):
-    """The next trace task's jobs: ``[(vertex id, Vertex, drops)]`` for the vertices from
-    ``start`` on, until they hold ``chunk`` untraced edges or the found vertices run out; and
-    the id after the last."""
-    jobs, count = [], 0
-    while start < len(walker.vertices) and count < chunk:
-        drops = walker.pending(start)
-        jobs.append((start, walker.vertices[start], drops))
-        count += len(drops)
-        start += 1
-    return jobs, start
-
-
 # --- tasks (plain arguments, run on workers) ---------------------------------------------
 
-def trace_task(scene: dict, ceiling: float, mirror: bool, jobs) -> list:
-    """[(vertex id, {drop: Trace}, {drop: key of the trace's end vertex})] for jobs [(vertex
-    id, Vertex, drops)]: each end keyed where it is found, not on the client."""
-    scene_obj = Scene.from_dict(scene)
-    keys = VertexKeys(scene_obj, ceiling, mirror)
-    out = []
-    for vid, vertex, drops in jobs:
-        traces = {k: trace_edge(scene_obj, vertex, k, ceiling) for k in drops}
-        out.append((vid, traces, {k: keys(t.vertex) for k, t in traces.items()
-                                  if t.status == "vertex"}))
-    return out
+def trace_task(scene: dict, ceiling: float, mirror: bool, jobs):
+    """The :class:`~mspackings.enumerate.hard.TraceBatch` of a
+    :class:`~mspackings.enumerate.hard.TraceJobs`: each end keyed where it is found, not on
+    the client."""
+    return trace_batch(Scene.from_dict(scene), ceiling, mirror, jobs)
 
 
 def carry_task(scene: dict, mirror: bool, jobs) -> list:

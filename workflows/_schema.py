@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mspackings.enumerate import hard
+
 from ._catalog import UNWRITTEN
 
 __all__ = ["FORMAT", "READABLE_FORMATS", "RULES_REVISION", "format_version", "Group", "Array",
@@ -32,8 +34,8 @@ READABLE_FORMATS = tuple(f"{FORMAT_NAME}/{v}" for v in range(1, FORMAT_VERSION +
 #: floor. A store of another revision is read as usual but not resumed (two rules in one log).
 RULES_REVISION = 2
 
-#: Vertex kinds as stored in ``explore/vertex_kind``.
-VERTEX_KINDS = ("ms", "marginal", "unstable", "ceiling")
+#: Vertex kinds as stored in ``explore/vertex_kind``: the walk's own codes.
+VERTEX_KINDS = hard.VERTEX_KINDS
 #: Dead-end statuses as stored in the third column of ``explore/dead_ends``.
 DEAD_END_STATUS = ("degenerate", "failed")
 #: ``explore/vertex_state`` of a vertex not carried to the soft scene (a ceiling vertex, or not

@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
-from mspackings.enumerate.hard import DeadEnd, Edge, Trace, Vertex
+from mspackings.enumerate.hard import DeadEnd, Trace
 
-from ._schema import ARRAYS, DEAD_END_STATUS, VERTEX_KINDS
+from ._schema import ARRAYS, DEAD_END_STATUS
 
 __all__ = ["walk_rows", "restore_walk", "restore_saddles", "SaddleRows", "SAME_SADDLE_ENERGY"]
 
@@ -66,14 +66,13 @@ def walk_rows(walker, vertex_state, dead_end_state, saddles: SaddleRows) -> dict
     carried to, one entry each (``NOT_CARRIED`` where none); ``saddles`` the soft saddles.
     """
     w = walker
-    rows = {"vertex_positions": [v.positions for v in w.vertices],
-            "vertex_active": [v.active for v in w.vertices],
-            "vertex_forces": [v.forces for v in w.vertices],
-            "vertex_kind": [VERTEX_KINDS.index(v.kind) for v in w.vertices],
-            "vertex_energy": [v.energy for v in w.vertices],
+    vertices = w.vertex_arrays()
+    edges, lengths = w.edge_arrays()
+    rows = {"vertex_positions": vertices["positions"], "vertex_active": vertices["active"],
+            "vertex_forces": vertices["forces"], "vertex_kind": vertices["kind"],
+            "vertex_energy": vertices["energy"],
             "vertex_state": vertex_state,
-            "edges": [(e.source, e.dropped, e.target, e.added) for e in w.edges],
-            "edge_length": [e.length for e in w.edges],
+            "edges": edges, "edge_length": lengths,
             "dead_ends": [(d.source, d.dropped, DEAD_END_STATUS.index(d.status))
                           for d in w.dead_ends],
             "dead_end_positions": [d.trace.positions for d in w.dead_ends],
@@ -87,17 +86,10 @@ def restore_walk(walker, e: dict, info: dict) -> tuple[list, list]:
     """Re-enter a committed walk into ``walker``: vertices in id order, then edges and dead
     ends (``e``: the ``explore/`` arrays cut to the commit; ``info``: the ``explore``
     attribute). Returns the vertices' and dead ends' carried states."""
-    for k in range(len(e["vertex_kind"])):
-        positions = np.array(e["vertex_positions"][k])
-        forces = np.array(e["vertex_forces"][k])
-        positions.setflags(write=False)
-        forces.setflags(write=False)
-        walker.restore_vertex(Vertex(positions, tuple(int(c) for c in e["vertex_active"][k]),
-                                     forces, VERTEX_KINDS[e["vertex_kind"][k]],
-                                     float(e["vertex_energy"][k])))
-    for (source, dropped, target, added), length in zip(e["edges"], e["edge_length"]):
-        walker.restore_edge(Edge(int(source), int(dropped), int(target), int(added),
-                                 float(length)))
+    walker.restore_vertices(np.asarray(e["vertex_positions"]), np.asarray(e["vertex_active"]),
+                            np.asarray(e["vertex_forces"]), np.asarray(e["vertex_kind"]),
+                            np.asarray(e["vertex_energy"]))
+    walker.restore_edges(np.asarray(e["edges"]), np.asarray(e["edge_length"]))
     for (source, dropped, status), positions in zip(e["dead_ends"], e["dead_end_positions"]):
         trace = Trace(DEAD_END_STATUS[status], None, None, np.array(positions), math.nan, 0)
         walker.restore_dead_end(DeadEnd(int(source), int(dropped), trace))

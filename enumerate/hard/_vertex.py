@@ -13,8 +13,11 @@ import numpy as np
 
 from ._constraints import GAP_TOL, NEWTON_TOL, RANK_TOL, geometry, side_constraint
 
-__all__ = ["Vertex", "vertex_forces", "classify_vertex", "vertex_from_positions", "FORCE_TOL"]
+__all__ = ["Vertex", "vertex_forces", "classify_vertex", "vertex_from_positions", "FORCE_TOL",
+           "VERTEX_KINDS"]
 
+#: The kinds of vertex (:func:`classify_vertex`), in the order of their stored codes.
+VERTEX_KINDS = ("ms", "marginal", "unstable", "ceiling")
 #: A force below this fraction of the largest force is zero (noise is ~1e-14 of it).
 FORCE_TOL = 1e-9
 

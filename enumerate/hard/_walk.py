@@ -3,7 +3,9 @@
 Vertices are found up to swaps of equal disks (and the mirror image, by default) with
 :mod:`._symmetry`: a look-up of the vertex's key, then a match of positions among the few
 vertices that share it. Each edge is traced once, from either end, by
-:func:`._tracer.trace_edge`.
+:func:`._tracer.trace_edge`. The walker's tables are arrays and its merge is compiled
+(:mod:`._walk_kernel`): a task's traces arrive as one :class:`~._trace_batch.TraceBatch` and
+are merged in one call.
 An edge ending where a further constraint is within ``GAP_TOL`` of closing ends at a
 *degenerate* point: it is recorded as a dead end and not walked on, as is a failed trace.
 """
@@ -13,21 +15,22 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._scene import Scene
+from . import _walk_kernel as kernel
 from ._constraints import geometry
-from ._symmetry import VertexKeys, matches, relabel
+from ._symmetry import VertexKeys, _side_images, vertex_key
+from ._trace_batch import TraceBatch, pack_traces
 from ._tracer import Trace, trace_edge
-from ._vertex import vertex_from_positions
+from ._vertex import VERTEX_KINDS, Vertex, vertex_from_positions
 
 __all__ = ["Edge", "DeadEnd", "Walk", "Walker", "walk", "SAME_ENERGY"]
 
-#: Two vertices are compared only when their energies agree to this: the energy is sum m_i y_i,
-#: and positions that match within MATCH_TOL give energies within about 1e-8 of each other.
-SAME_ENERGY = 1e-6
+SAME_ENERGY = kernel.SAME_ENERGY
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,54 @@ class Walk:
         return tuple(v for v in self.vertices if v.is_ms)
 
 
+class VertexTable(Sequence):
+    """The walk's vertices as a read-only sequence of :class:`Vertex`, each built from the
+    walker's arrays when asked for (the walker holds no object a vertex)."""
+
+    def __init__(self, tables):
+        self._tables = tables
+
+    def __len__(self) -> int:
+        return int(self._tables.counts[kernel.N_VERTICES])
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        i = _index(index, len(self))
+        t = self._tables
+        positions, forces = t.positions[i].copy(), t.forces[i].copy()
+        positions.setflags(write=False)
+        forces.setflags(write=False)
+        return Vertex(positions, tuple(int(k) for k in t.active[i]), forces,
+                      VERTEX_KINDS[int(t.kind[i])], float(t.energy[i]))
+
+
+class EdgeTable(Sequence):
+    """The walk's edges as a read-only sequence of :class:`Edge`, built from the arrays."""
+
+    def __init__(self, tables):
+        self._tables = tables
+
+    def __len__(self) -> int:
+        return int(self._tables.counts[kernel.N_EDGES])
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        i = _index(index, len(self))
+        source, dropped, target, added = (int(v) for v in self._tables.edges[i])
+        return Edge(source, dropped, target, added, float(self._tables.edge_length[i]))
+
+
+def _index(index, length) -> int:
+    i = int(index)
+    if i < 0:
+        i += length
+    if not 0 <= i < length:
+        raise IndexError("index out of range")
+    return i
+
+
 class Walker:
     """The state of a breadth-first walk, advanced one vertex at a time.
 
@@ -103,24 +154,46 @@ class Walker:
     mirror : bool
         Whether a configuration and its mirror image are one vertex.
 
-    ``key(vertex)`` is the walk's :class:`VertexKeys`.
+    ``key(vertex)`` is the walk's :class:`VertexKeys`. ``vertices`` and ``edges`` are
+    sequences over the walker's arrays (:class:`VertexTable`, :class:`EdgeTable`);
+    :meth:`vertex_arrays` and :meth:`edge_arrays` give the arrays themselves.
     """
 
     def __init__(self, scene: Scene, ceiling: float | None = None, mirror: bool = True):
         self.scene, self.mirror = scene, bool(mirror)
         self.geometry = geometry(scene, ceiling)
         self.ceiling = self.geometry.ceiling
-        self.vertices: list = []
-        self.edges: list = []
+        g = self.geometry
+        self.tables = kernel.WalkTables(scene.n, g.size)
+        self.vertices = VertexTable(self.tables)
+        self.edges = EdgeTable(self.tables)
         self.dead_ends: list = []     # DeadEnd, in the order they were met
-        self.next_vertex = 0          # vertices below it are processed
-        self.n_traces = 0
-        self._symmetries: list = []
-        self._traced: list = []       # per vertex: constraint -> edge id or dead-end status
-        self._buckets: dict = {}      # vertex key -> ids of the vertices with that key
-        self._by_energy: dict = {}    # energy // SAME_ENERGY -> ids
         self.key = VertexKeys(scene, self.ceiling, self.mirror)
         self.kind_counts = Counter()  # vertices found, by kind
+        self._species = np.ascontiguousarray(scene.species, dtype=np.int64)
+        self._kernel_geometry = (g.pair_index.astype(np.int64), g.arrays.pi.astype(np.int64),
+                                 g.arrays.pj.astype(np.int64),
+                                 _side_images(tuple(scene.cell.mirror_walls), True),
+                                 int(g.n), int(g.n_pairs), int(g.size))
+
+    # --- counters -------------------------------------------------------------------------
+    @property
+    def next_vertex(self) -> int:
+        """Vertices below it are processed."""
+        return int(self.tables.counts[kernel.NEXT_VERTEX])
+
+    @next_vertex.setter
+    def next_vertex(self, value: int):
+        self.tables.counts[kernel.NEXT_VERTEX] = value
+
+    @property
+    def n_traces(self) -> int:
+        """Traces merged."""
+        return int(self.tables.counts[kernel.N_TRACES])
+
+    @n_traces.setter
+    def n_traces(self, value: int):
+        self.tables.counts[kernel.N_TRACES] = value
 
     @property
     def degenerate(self) -> list:
@@ -137,6 +210,22 @@ class Walker:
         """Every edge of every vertex found is traced."""
         return self.next_vertex == len(self.vertices)
 
+    def vertex_arrays(self) -> dict:
+        """The vertices' arrays (views, in id order): positions, active, forces, kind (codes of
+        ``VERTEX_KINDS``) and energy."""
+        t, n = self.tables, len(self.vertices)
+        return {"positions": t.positions[:n], "active": t.active[:n], "forces": t.forces[:n],
+                "kind": t.kind[:n], "energy": t.energy[:n]}
+
+    def edge_arrays(self) -> tuple:
+        """(edges (E, 4): source, dropped, target, added; lengths (E,)), views."""
+        e = len(self.edges)
+        return self.tables.edges[:e], self.tables.edge_length[:e]
+
+    # --- look-up and growth ---------------------------------------------------------------
+    def _mirror_image(self, positions) -> np.ndarray:
+        return self.scene.cell.images(positions, True)[1] if self.mirror else positions
+
     def find(self, vertex, key: int | None = None):
         """(id, table mapping its constraint indices to the stored vertex's), or None.
 
@@ -144,38 +233,24 @@ class Walker:
         first. Without a match there, those of nearly its energy are: one that matches in
         positions but not in active set (a gap between ``GAP_TOL`` and ``MATCH_TOL`` at one
         of the two) is found too, and the walk records the trace as a degenerate dead end."""
-        bucket = self._buckets.get(self.key(vertex) if key is None else key, ())
-        hit = self._first_match(vertex, bucket)
-        if hit is None:
-            level = math.floor(vertex.energy / SAME_ENERGY)
-            near = [vid for b in (level - 1, level, level + 1)
-                    for vid in self._by_energy.get(b, ()) if vid not in bucket]
-            hit = self._first_match(vertex, sorted(near))
-        return hit
-
-    def _first_match(self, vertex, ids):
-        for vid in ids:
-            if abs(self.vertices[vid].energy - vertex.energy) > SAME_ENERGY:
-                continue
-            for perm, mirrored in matches(self.scene, self.vertices[vid].positions,
-                                           vertex.positions, self.mirror):
-                return vid, relabel(self.geometry, perm, mirrored)
-        return None
+        positions = np.ascontiguousarray(vertex.positions, dtype=np.float64)
+        vid, table = kernel.find_vertex(
+            *self.tables.arrays(), positions, np.ascontiguousarray(self._mirror_image(positions)),
+            float(vertex.energy), int(self.key(vertex) if key is None else key), self._species,
+            self.mirror, *self._kernel_geometry)
+        return None if vid < 0 else (int(vid), table)
 
     def _add(self, vertex, key: int | None = None) -> int:
-        vid = len(self.vertices)
-        self.vertices.append(vertex)
+        self.tables.reserve(1, 0)
+        positions = np.ascontiguousarray(vertex.positions, dtype=np.float64)
+        vid = kernel.add_vertex(
+            *self.tables.arrays(), positions, np.ascontiguousarray(self._mirror_image(positions)),
+            np.asarray(vertex.active, dtype=np.int64), np.asarray(vertex.forces, dtype=np.float64),
+            VERTEX_KINDS.index(vertex.kind), float(vertex.energy),
+            int(self.key(vertex) if key is None else key), self._species, self.mirror,
+            *self._kernel_geometry)
         self.kind_counts[vertex.kind] += 1
-        self._symmetries.append([relabel(self.geometry, p, m) for p, m in
-                                 matches(self.scene, vertex.positions, vertex.positions, self.mirror)])
-        self._traced.append({})
-        self._buckets.setdefault(self.key(vertex) if key is None else key, []).append(vid)
-        self._by_energy.setdefault(math.floor(vertex.energy / SAME_ENERGY), []).append(vid)
-        return vid
-
-    def _mark(self, vid, k, outcome):
-        for table in self._symmetries[vid]:
-            self._traced[vid].setdefault(int(table[k]), outcome)
+        return int(vid)
 
     def add_seed(self, vertex) -> int:
         """Add a start vertex (re-solved with this walk's ceiling) unless known; its id.
@@ -190,8 +265,23 @@ class Walker:
 
     def pending(self, vid: int) -> list:
         """Active constraints of vertex ``vid`` not traced yet (now; merging may trace more)."""
-        traced = self._traced[vid]
-        return [k for k in self.vertices[vid].active if k not in traced]
+        t = self.tables
+        return [int(k) for k in t.active[vid][t.traced[vid] == kernel.UNTRACED]]
+
+    # --- processing -----------------------------------------------------------------------
+    def process_batch(self, batch: TraceBatch, max_vertices: int | None = None) -> bool:
+        """Process the vertices of ``batch`` (from ``next_vertex``, its first) with its traces.
+
+        Returns False, leaving the vertex at hand unprocessed, when a new vertex would make
+        more than ``max_vertices``; vertices found before that stay.
+        """
+        if batch.first_vertex != self.next_vertex:
+            raise ValueError(f"batch: starts at vertex {batch.first_vertex}, the walk at "
+                             f"{self.next_vertex}")
+        status, _ = self._merge(batch, max_vertices)
+        if status == kernel.MISSING:
+            raise ValueError("batch: a constraint to trace has no trace in it")
+        return status == kernel.DONE
 
     def process(self, traces=None, tracer=None, max_vertices: int | None = None,
                 keys=None) -> bool:
@@ -199,62 +289,100 @@ class Walker:
 
         ``traces`` maps a constraint to a trace computed ahead (any order); missing ones are
         computed with ``tracer(scene, vertex, drop, ceiling)`` (default :func:`trace_edge`, the
-        compiled tracer; a test passes the NumPy oracle). ``keys`` maps a constraint to the
-        key of its trace's end vertex (``self.key``), where computed ahead.
+        compiled tracer; a test passes the NumPy oracle) when the merge reaches them.
+        ``keys`` maps a constraint to the key of its trace's end vertex (``self.key``), where
+        computed ahead.
         Returns False, leaving the vertex unprocessed, when a new vertex would make more than
         ``max_vertices``; vertices found before that stay.
         """
         a = self.next_vertex
         tracer = tracer or trace_edge
         traces, keys = traces or {}, keys or {}
-        for k in self.vertices[a].active:
-            if k in self._traced[a]:
-                continue
-            trace = traces.get(k)
-            if trace is None:
-                trace = tracer(self.scene, self.vertices[a], k, self.ceiling)
-            self.n_traces += 1
-            if not self._merge(a, k, trace, max_vertices, keys.get(k)):
-                return False
-        self.next_vertex = a + 1
-        return True
+        given = sorted(traces)  # the first call takes every given trace; a later one, the
+        while True:             # trace the merge reached without (given, or traced now)
+            rows = [(a, k, traces[k], self._end_key(traces[k], keys.get(k))) for k in given]
+            status, missing = self._merge(pack_traces(self.scene.n, a, a + 1, rows),
+                                          max_vertices)
+            if status != kernel.MISSING:
+                return status == kernel.DONE
+            if missing not in traces:
+                traces = {**traces, missing: tracer(self.scene, self.vertices[a], missing,
+                                                    self.ceiling)}
+            given = [missing]
 
-    def _merge(self, a, k, trace, max_vertices, key=None):
+    def _end_key(self, trace, key):
         if trace.status != "vertex":
-            self.dead_ends.append(DeadEnd(a, k, trace))
-            self._mark(a, k, trace.status)
-            return True
-        key = self.key(trace.vertex) if key is None else key
-        hit = self.find(trace.vertex, key)
-        if hit is None:
-            if max_vertices is not None and len(self.vertices) >= max_vertices:
-                return False
-            b, table = self._add(trace.vertex, key), np.arange(self.geometry.size)
-        else:
-            b, table = hit
-        added = int(table[trace.added])
-        if sorted(int(table[c]) for c in trace.vertex.active) != list(self.vertices[b].active):
-            self.dead_ends.append(DeadEnd(a, k, trace))
-            self._mark(a, k, "degenerate")
-            return True
-        outcome = self._traced[b].get(added, len(self.edges))
-        self._mark(a, k, outcome)
-        self._mark(b, added, outcome)
-        if outcome == len(self.edges):
-            self.edges.append(Edge(a, int(k), b, added, trace.length))
-        return True
+            return 0
+        return self.key(trace.vertex) if key is None else key
+
+    def _merge(self, batch, max_vertices):
+        """One call of the compiled merge; the dead ends it met appended. (status, the
+        constraint without a trace for ``MISSING``)."""
+        t = self.tables
+        m = len(batch)
+        t.reserve(m, m)
+        before = len(self.vertices)
+        dead = np.empty((m, 4), dtype=np.int64)
+        status, n_dead, missing = kernel.merge_batch(
+            *t.arrays(), batch.end_vertex, batch.source, batch.dropped, batch.status,
+            batch.added, batch.length, batch.positions,
+            np.ascontiguousarray(self._mirror_image(batch.positions)), batch.active,
+            batch.forces, batch.kind, batch.energy, batch.key, self._species, self.mirror,
+            *self._kernel_geometry, -1 if max_vertices is None else int(max_vertices), dead)
+        for a, k, row, _ in dead[:n_dead]:
+            self.dead_ends.append(DeadEnd(int(a), int(k), batch.trace(int(row))))
+        self._count_kinds(t.kind[before:len(self.vertices)])
+        return int(status), int(missing)
+
+    def _count_kinds(self, codes):
+        for code, count in enumerate(np.bincount(codes, minlength=len(VERTEX_KINDS))):
+            if count:
+                self.kind_counts[VERTEX_KINDS[code]] += int(count)
+
+    # --- a resumed walk -------------------------------------------------------------------
+    def restore_vertex(self, vertex) -> int:
+        """Re-enter a vertex found before, in id order (a resumed walk)."""
+        return self._add(vertex)
+
+    def restore_vertices(self, positions, active, forces, kind, energy):
+        """Re-enter the vertices found before, in id order (a resumed walk): their arrays, as
+        :meth:`vertex_arrays` gives them."""
+        positions = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, self.scene.n, 2)
+        active = np.ascontiguousarray(active, dtype=np.int64).reshape(len(positions), -1)
+        forces = np.ascontiguousarray(forces, dtype=np.float64).reshape(len(positions), -1)
+        mirrored = np.ascontiguousarray(self._mirror_image(positions))
+        self.tables.reserve(len(positions), 0)
+        tables = self.tables.arrays()
+        for i in range(len(positions)):
+            kernel.add_vertex(*tables, positions[i], mirrored[i], active[i], forces[i],
+                              int(kind[i]), float(energy[i]),
+                              vertex_key(self.geometry, active[i], self.key.colours),
+                              self._species, self.mirror, *self._kernel_geometry)
+        self._count_kinds(np.asarray(kind, dtype=np.int64))
+
+    def restore_edges(self, edges, lengths):
+        """Re-enter the edges traced before (a resumed walk): ``edges`` (E, 4) of source,
+        dropped, target, added, and their lengths, in edge order."""
+        t = self.tables
+        edges = np.asarray(edges, dtype=np.int64).reshape(-1, 4)
+        first = len(self.edges)
+        t.reserve(0, len(edges))
+        t.edges[first:first + len(edges)] = edges
+        t.edge_length[first:first + len(edges)] = lengths
+        t.counts[kernel.N_EDGES] = first + len(edges)
+        kernel.restore_edges(*t.arrays(), first)
 
     def restore_edge(self, edge: Edge):
         """Re-enter an edge traced before (a resumed walk)."""
-        self._mark(edge.source, edge.dropped, len(self.edges))
-        self._mark(edge.target, edge.added, len(self.edges))
-        self.edges.append(edge)
+        self.restore_edges([(edge.source, edge.dropped, edge.target, edge.added)],
+                           [edge.length])
 
     def restore_dead_end(self, dead: DeadEnd):
         """Re-enter a dead end recorded before (a resumed walk)."""
         self.dead_ends.append(dead)
         if dead.source >= 0:
-            self._mark(dead.source, dead.dropped, dead.status)
+            outcome = kernel.FAILED if dead.status == "failed" else kernel.DEGENERATE
+            kernel.mark(*self.tables.arrays(), dead.source, dead.dropped, outcome)
 
     def add_degenerate_seed(self, positions, reason: str = "degenerate seed"):
         """Record a start that is no vertex (more than 2n constraints close): a dead end with
@@ -262,10 +390,6 @@ class Walker:
         positions = np.array(positions, dtype=float).reshape(-1, 2)
         self.dead_ends.append(DeadEnd(-1, -1, Trace("degenerate", None, None, positions, 0.0, 0,
                                                     reason)))
-
-    def restore_vertex(self, vertex) -> int:
-        """Re-enter a vertex found before, in id order (a resumed walk)."""
-        return self._add(vertex)
 
     def result(self, seconds: float = math.nan) -> Walk:
         """The walk so far as a frozen :class:`Walk`."""
