@@ -226,5 +226,17 @@ class Scene:
         return cls(**data)
 
     def with_gamma(self, gamma: float) -> "Scene":
-        """The same scene at another stiffness."""
-        return dataclasses.replace(self, gamma=gamma)
+        """The same scene at another stiffness.
+
+        Only ``gamma`` is checked again (no other field changes, and none is checked against
+        it), and the derived arrays that do not depend on it are shared: a stiffness sweep
+        asks for thousands of scenes."""
+        gamma = _check_real("gamma", gamma, 0.0, 1.0, text="in (0, 1]")
+        out = object.__new__(type(self))
+        for f in dataclasses.fields(self):
+            object.__setattr__(out, f.name, getattr(self, f.name))
+        object.__setattr__(out, "gamma", gamma)
+        for name in ("diameters", "masses", "species"):
+            if name in self.__dict__:
+                out.__dict__[name] = self.__dict__[name]
+        return out

@@ -85,6 +85,7 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
     mobile = ~first.rattlers
     mirror = scene.cell.folds(scene.cell.centroid(pos[mobile])[0])
     changes: list = []
+    last = [None, None]  # the last analysis's contact arrays, and its contact set
 
     def attempt(p, contacts, gamma):
         sc = scene.with_gamma(gamma)
@@ -98,7 +99,10 @@ def stiffness_threshold(scene: Scene, positions, gamma_min: float = 1e-7) -> Sti
             return None, None, "a disk became a rattler"
         if np.linalg.norm(res.positions[mobile] - p[mobile]) > REARRANGEMENT:
             return None, None, "rearranged"
-        now = a.contact_set()
+        signature = (a.pair_contacts.tobytes(), a.wall_contacts.tobytes(), a.rattlers.tobytes())
+        if signature != last[0]:  # the set is a function of these arrays
+            last[:] = [signature, a.contact_set()]
+        now = last[1]
         for c in sorted(now - contacts, key=str):
             changes.append((gamma, "gained", c))
         for c in sorted(contacts - now, key=str):

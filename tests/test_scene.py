@@ -78,3 +78,17 @@ def test_time_step_follows_the_stiffest_contact():
     assert scene.max_frequency == pytest.approx(math.sqrt(8.0))
     assert time_step(scene) == pytest.approx(2 * math.pi / math.sqrt(8) / 10)
     assert time_step(scene.with_gamma(1e-6)) == time_step(scene)
+
+
+def test_with_gamma_is_the_scene_built_with_that_gamma():
+    import dataclasses
+    scene = Scene(n=5, width=3.1, ratio=1.3, gamma=1e-3, damping=0.5)
+    for gamma in (1e-8, 0.37, 1.0):
+        fast, built = scene.with_gamma(gamma), dataclasses.replace(scene, gamma=gamma)
+        assert fast == built and fast.to_dict() == built.to_dict()
+        for a, b in zip(fast.params, built.params):
+            assert np.array_equal(np.asarray(a), np.asarray(b))
+        assert fast.gravity == gamma and fast.contact_force_threshold == built.contact_force_threshold
+    for bad in (0.0, -1e-3, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="gamma"):
+            scene.with_gamma(bad)

@@ -92,6 +92,32 @@ def test_a_walk_stopped_at_max_vertices_stops_where_the_plain_one_does():
     assert_same_walk(plain, batched)
 
 
+def test_a_trace_a_batch_left_out_is_traced_by_the_walker():
+    """The merge traces a constraint itself when the batch has no trace of it (a task that
+    wrongly took it for one the merge will mark): the same walk, and the trace counted."""
+    scene = Scene(n=4, width=2.65)
+    plain, _, _ = both_walks(scene, True)
+    ceiling = plain.ceiling
+    walker = Walker(scene, ceiling, True)
+    for seed in default_seeds(scene, 4, ceiling)[0]:
+        walker.add_seed(seed)
+    left_out = 0
+    while not walker.closed:
+        jobs, _ = trace_jobs(walker, walker.next_vertex, 64)
+        batch = trace_batch(scene, ceiling, True, jobs)
+        keep = np.ones(len(batch), dtype=bool)
+        keep[::5] = False  # every fifth trace lost
+        left_out += int((~keep).sum())
+        fields = {f.name: getattr(batch, f.name) for f in dataclasses.fields(batch)}
+        for name, value in fields.items():
+            if isinstance(value, np.ndarray):
+                fields[name] = value[keep]
+        fields["reasons"] = tuple(r for r, k in zip(batch.reasons, keep) if k)
+        assert walker.process_batch(type(batch)(**fields))
+    assert 0 < walker.client_traces <= left_out
+    assert_same_walk(plain, walker)
+
+
 @pytest.mark.slow  # 110,000 edges merged three times
 def test_the_compiled_merge_is_the_plain_walkers_at_n6():
     plain, stepped, batched = both_walks(Scene(n=6, width=2.65), True)

@@ -177,6 +177,12 @@ def cmd_explore(args) -> int:
               f"{result.n_degenerate} degenerate and {result.n_failed} failed traces, "
               f"closed={result.closed}; {result.n_states} states ({result.explored_states} "
               f"explored); {result.wall_seconds:.1f} s, {result.traces_per_second:.0f} traces/s")
+        if result.walk_seconds > 0:
+            share = 100 / result.walk_seconds
+            print(f"walk: {result.walk_seconds:.1f} s; the client's process used "
+                  f"{result.walk_client_cpu_seconds:.1f} s of CPU in it "
+                  f"({share * result.walk_client_cpu_seconds:.1f} %; its main thread "
+                  f"{share * result.walk_main_cpu_seconds:.1f} %, the rest Dask's threads)")
         if not result.closed:
             print(_open_walk_line(result))
     return 130 if result.stopped == "interrupted" else 0

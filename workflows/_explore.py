@@ -49,7 +49,7 @@ from ._validate import DEFAULT_SATURATION_FACTOR, check_int, check_number
 __all__ = ["ExploreResult", "run_exploration", "default_seeds", "DEFAULT_SEEDS", "TRACE_CHUNK"]
 
 #: Edge traces per Dask task of the walk.
-TRACE_CHUNK = 512
+TRACE_CHUNK = 2048
 #: The walk stops, not closed, beyond this many vertices.
 DEFAULT_MAX_VERTICES = 10_000_000
 #: What a new store's attributes hold beside the scene, protocol, seed, identity and versions
@@ -82,6 +82,11 @@ class ExploreResult:
     run_seconds: float
     walk_seconds: float
     client_seconds: float
+    #: CPU seconds of the client's process during the walk, every thread (the merge, the
+    #: Dask client and, on the embedded local cluster, its scheduler); the workers' are not
+    walk_client_cpu_seconds: float
+    #: of those, the main thread's: the merge, the jobs and the calls into Dask
+    walk_main_cpu_seconds: float
 
     @property
     def traces_per_second(self) -> float:
@@ -185,7 +190,8 @@ def run_exploration(scene: Scene | dict | None, store, *, client=None,
             len(w.degenerate), len(w.failed), run.info["ms_vertices"],
             run.info["marginal_vertices"], catalog.n_states, sum(catalog.explored),
             tuple(catalog.sampled_only()), w.n_traces, run.wall_before + job.seconds(),
-            job.seconds(), run.walk_seconds, run.client_seconds)
+            job.seconds(), run.walk_seconds, run.client_seconds, run.walk_client_cpu,
+            run.walk_main_cpu)
 
 
 def _walk_ceiling(target: Target, ceiling: float | None) -> float:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 
@@ -16,13 +17,21 @@ from ._catalog import Catalog
 from ._explore_tasks import (carry_task, default_seeds, escape_task, gamma_star_task,
                              saddle_task, trace_task)
 from ._rate import RecentRate
-from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, FIRST_REACH, NOT_CARRIED
+from ._schema import CARRIED_NOT_MS, EMPTY_EXPLORATION, FIRST_REACH, NOT_CARRIED, VERTEX_KINDS
 from ._walk_store import SaddleRows, restore_saddles, restore_walk, walk_rows
 
-__all__ = ["Exploration", "PACKING_CHUNK"]
+__all__ = ["Exploration", "PACKING_CHUNK", "CARRY_CHUNK"]
 
 #: Packings per Dask task of the carry, saddle, escape and gamma* stages.
 PACKING_CHUNK = 16
+#: Vertices per Dask task of the carry (each a soft relaxation and an MS test, about half a
+#: millisecond at N = 7).
+CARRY_CHUNK = 256
+#: Trace tasks in flight per worker. A vertex's edges are traced on a worker before the
+#: merge has marked the edges that lower vertices' traces reach, and those traces are thrown
+#: away: at N = 7, 2 workers and 2048 edges a task, 7 % of the traces with one task ahead
+#: per worker, 11 % with two, and the walk was no faster with two (measured, docs/benchmarks.md).
+TASKS_AHEAD = 1
 
 
 class Exploration:
@@ -35,6 +44,7 @@ class Exploration:
         self.chunk = job.settings.batch_size
         self.scene_dict = t.scene.to_dict()
         self.client_seconds = self.walk_seconds = 0.0
+        self.walk_client_cpu = self.walk_main_cpu = 0.0
         self.walker = Walker(t.scene, ceiling, t.mirror)
         if stored is None:
             self.catalog = Catalog(t.scene, mirror=t.mirror)
@@ -78,6 +88,7 @@ class Exploration:
                           "n_dead_ends": len(w.dead_ends),
                           "n_degenerate": len(w.degenerate), "n_failed": len(w.failed),
                           "vertices_done": w.next_vertex, "traces": w.n_traces,
+                          "client_traces": w.client_traces,
                           "closed": w.closed, "seeded_states": self.seeded,
                           "ms_vertices": w.kind_counts["ms"],
                           "marginal_vertices": w.kind_counts["marginal"],
@@ -164,12 +175,12 @@ class Exploration:
         from distributed import wait
 
         w = self.walker
-        t_walk = time.perf_counter()
+        t_walk, cpu_walk, main_walk = time.perf_counter(), time.process_time(), time.thread_time()
         rate = RecentRate(w.n_traces, t_walk)
         ahead: dict = {}
         in_flight: dict = {}
         submitted = w.next_vertex
-        limit = 4 * self.job.workers
+        limit = TASKS_AHEAD * self.job.workers
         ok = True
         try:
             while not w.closed:
@@ -202,16 +213,25 @@ class Exploration:
             for future in in_flight:
                 future.cancel()
             self.walk_seconds += time.perf_counter() - t_walk
+            self.walk_client_cpu += time.process_time() - cpu_walk
+            self.walk_main_cpu += time.thread_time() - main_walk
         return ok
 
-    def _map(self, task, jobs, *args):
-        """Run chunks of jobs on the workers; yield their results in job order."""
-        futures = [self.job.client.submit(task, self.scene_dict, *args,
-                                          jobs[i:i + PACKING_CHUNK], pure=False)
-                   for i in range(0, len(jobs), PACKING_CHUNK)]
+    def _map(self, task, jobs, *args, chunk=PACKING_CHUNK):
+        """Run chunks of ``chunk`` jobs on the workers, a bounded number in flight; yield their
+        results in job order. ``jobs``: a sequence (its length and slices; the carry's builds
+        each slice when it is submitted)."""
+        starts = range(0, len(jobs), chunk)
+        ahead = max(4, 4 * self.job.workers)
+        futures = deque()
         try:
-            for future in futures:
-                yield from future.result()
+            for first in starts:
+                futures.append(self.job.client.submit(task, self.scene_dict, *args,
+                                                      jobs[first:first + chunk], pure=False))
+                if len(futures) >= ahead:
+                    yield from futures.popleft().result()
+            while futures:
+                yield from futures.popleft().result()
         finally:
             for future in futures:
                 future.cancel()
@@ -232,21 +252,23 @@ class Exploration:
         w = self.walker
         self._grow_states()
         committed = int(self.info["n_carried"])
-        jobs = [(vid, v.positions, v.active, v.forces) for vid, v in enumerate(w.vertices)
-                if v.kind != "ceiling"
-                and (vid >= committed or self.vertex_state[vid] == NOT_CARRIED)]
+        arrays = w.vertex_arrays()
+        state = np.asarray(self.vertex_state)
+        todo = np.flatnonzero((arrays["kind"] != VERTEX_KINDS.index("ceiling"))
+                              & ((np.arange(len(state)) >= committed) | (state == NOT_CARRIED)))
+        jobs = _CarryJobs(todo, arrays)
         start_dead = int(self.info.get("n_carried_dead_ends", 0))
         for k in range(start_dead, len(w.dead_ends)):
             if w.dead_ends[k].status == "degenerate":
                 positions = w.dead_ends[k].trace.positions
-                jobs.append((-1 - k, positions, None, None))  # the least-squares balance
-                jobs += [(-1 - k, positions, active, forces)
-                         for active, forces in degenerate_bases(self.scene, positions)]
+                jobs.extra.append((-1 - k, positions, None, None))  # the least-squares balance
+                jobs.extra += [(-1 - k, positions, active, forces)
+                               for active, forces in degenerate_bases(self.scene, positions)]
         # a dead end's state is the first MS state of its jobs; the committed record keeps the
         # states its other bases were the first to reach
         record = self.info.setdefault(FIRST_REACH["degenerate"], [])
         for vid, converged, stable, positions, rattlers, eigenvalues, key in \
-                self._map(carry_task, jobs, self.mirror):
+                self._map(carry_task, jobs, self.mirror, chunk=CARRY_CHUNK):
             state = CARRIED_NOT_MS
             if converged and stable:
                 state, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
@@ -323,3 +345,23 @@ class Exploration:
         self.info["gamma_star_done"] = self.catalog.n_states
         self._report("gamma*")
         self.commit()
+
+
+class _CarryJobs:
+    """The carry's jobs ``(id, positions, active, forces)``: the vertices ``ids`` from the
+    walker's arrays, each built when its task is submitted, then the ``extra`` jobs of the
+    degenerate points."""
+
+    def __init__(self, ids, arrays):
+        self.ids, self.arrays, self.extra = ids, arrays, []
+
+    def __len__(self):
+        return len(self.ids) + len(self.extra)
+
+    def __getitem__(self, window: slice):
+        a = self.arrays
+        out = [(int(v), a["positions"][v], tuple(int(k) for k in a["active"][v]),
+                a["forces"][v]) for v in self.ids[window]]
+        start, stop, _ = window.indices(len(self))
+        lo, hi = max(0, start - len(self.ids)), max(0, stop - len(self.ids))
+        return out + self.extra[lo:hi]

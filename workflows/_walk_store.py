@@ -95,6 +95,7 @@ def restore_walk(walker, e: dict, info: dict) -> tuple[list, list]:
         walker.restore_dead_end(DeadEnd(int(source), int(dropped), trace))
     walker.next_vertex = int(info["vertices_done"])
     walker.n_traces = int(info["traces"])
+    walker.client_traces = int(info.get("client_traces", 0))
     return [int(v) for v in e["vertex_state"]], [int(v) for v in e["dead_end_state"]]
 
 

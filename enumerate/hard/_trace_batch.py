@@ -18,7 +18,7 @@ import numpy as np
 
 from .._jit import jit
 from ._constraints import GAP_TOL, RANK_TOL, all_gaps, gap_rows, geometry, side_constraint
-from ._symmetry import _graph_key, side_colours
+from ._symmetry import MATCH_TOL, _graph_key, _match_kernel, _relabel, _side_images, side_colours
 from ._walk_kernel import UNTRACED
 from ._tracer import SETTINGS, VERTEX, Trace, _trace_kernel, trace_with_flags
 from ._vertex import FORCE_TOL, VERTEX_KINDS, Vertex
@@ -163,9 +163,11 @@ def trace_batch(scene, ceiling: float, mirror: bool, jobs: TraceJobs) -> TraceBa
     active = np.ascontiguousarray(jobs.active, dtype=np.int64)
     pending = np.ascontiguousarray(jobs.pending, dtype=np.bool_)
     (source, dropped, code, x, rows, added, length, steps, gaps_ok, jac,
-     key) = _trace_rows(geom.arrays, geom.size, x0, active, pending, SETTINGS,
-                        np.ascontiguousarray(scene.species, dtype=np.int64),
-                        side_colours(scene, mirror), n, geom.n_pairs, GAP_TOL)
+     key) = _trace_rows(geom.arrays, geom.size, x0, _mirrored(scene, jobs.positions), active,
+                        pending, SETTINGS, np.ascontiguousarray(scene.species, dtype=np.int64),
+                        side_colours(scene, mirror), n, geom.n_pairs, GAP_TOL, bool(mirror),
+                        geom.pair_index.astype(np.int64),
+                        _side_images(tuple(scene.cell.mirror_walls), True))
     m = source.shape[0]
     source += jobs.first_vertex
     status = np.full(m, -1, dtype=np.int8)  # settled below: a vertex, else a dead end's own
@@ -199,6 +201,12 @@ def trace_batch(scene, ceiling: float, mirror: bool, jobs: TraceJobs) -> TraceBa
                       tuple(reasons))
 
 
+def _mirrored(scene, positions):
+    """The mirror images (k, n, 2) of start positions (k, n, 2)."""
+    return np.ascontiguousarray(scene.cell.images(np.asarray(positions, dtype=np.float64),
+                                                  True)[1])
+
+
 def _kinds(forces, active, n):
     """:func:`._vertex.classify_vertex` of stacked vertices, as codes of ``VERTEX_KINDS``."""
     tol = FORCE_TOL * np.abs(forces).max(axis=1, keepdims=True)
@@ -210,18 +218,29 @@ def _kinds(forces, active, n):
 
 
 @jit
-def _trace_rows(cons, size, x0, active, pending, settings, species, colours, n, n_pairs,
-                gap_tol):
+def _trace_rows(cons, size, x0, mirrored0, active, pending, settings, species, colours, n,
+                n_pairs, gap_tol, mirror, pair_index, sides_mirrored):
     """Trace every pending edge of the start vertices, in vertex then constraint order; for
     each end the tracer calls a vertex, the checks of :func:`._vertex.make_vertex` before its
     rank test (no other gap within ``gap_tol``, every active one within it), its active rows'
-    Jacobian and its key."""
+    Jacobian and its key.
+
+    An end that is a later start of the task (its key, its positions or their mirror image
+    within MATCH_TOL, its active set mapped onto the start's) is the edge the merge will mark
+    at that start, and which it will then not trace: the start's constraint is not traced
+    here either. The rule only saves work: where the merge does mark another vertex (a rare
+    tie of two matches) it traces the constraint itself (:meth:`._walk.Walker.process_batch`).
+    """
     dim = 2 * n
+    pending = pending.copy()
     m = 0
     for v in range(pending.shape[0]):
         for p in range(dim):
             if pending[v, p]:
                 m += 1
+    start_key = np.empty(pending.shape[0], dtype=np.int64)
+    for v in range(pending.shape[0]):
+        start_key[v] = _graph_key(active[v], n, n_pairs, cons.pi, cons.pj, species, colours)
     source = np.empty(m, dtype=np.int64)
     dropped = np.empty(m, dtype=np.int64)
     code = np.empty(m, dtype=np.int64)
@@ -235,6 +254,9 @@ def _trace_rows(cons, size, x0, active, pending, settings, species, colours, n, 
     key = np.zeros(m, dtype=np.int64)
     gaps = np.empty(size)
     res = np.empty(dim)
+    perm = np.empty(n, dtype=np.int64)
+    mapped = np.empty(dim, dtype=np.int64)
+    tol2 = MATCH_TOL * MATCH_TOL
     r = 0
     for v in range(pending.shape[0]):
         for p in range(dim):
@@ -251,8 +273,45 @@ def _trace_rows(cons, size, x0, active, pending, settings, species, colours, n, 
                 gaps_ok[r] = _vertex_gaps_ok(gaps, rows, gap_tol)
                 gap_rows(x, rows, dim, cons, jac[r], res)
                 key[r] = _graph_key(rows, n, n_pairs, cons.pi, cons.pj, species, colours)
+                if gaps_ok[r]:
+                    _skip_later_start(v, key[r], x.reshape(n, 2), rows, add, x0, mirrored0,
+                                      active, pending, start_key, species, mirror, tol2,
+                                      pair_index, cons.pi, cons.pj, sides_mirrored, n,
+                                      n_pairs, size, perm, mapped)
             r += 1
-    return (source, dropped, code, x_end, rows_end, added, length, steps, gaps_ok, jac, key)
+    return (source[:r], dropped[:r], code[:r], x_end[:r], rows_end[:r], added[:r], length[:r],
+            steps[:r], gaps_ok[:r], jac[:r], key[:r])
+
+
+@jit
+def _skip_later_start(v, end_key, end, rows, add, x0, mirrored0, active, pending, start_key,
+                      species, mirror, tol2, pair_index, pi, pj, sides_mirrored, n, n_pairs,
+                      size, perm, mapped):
+    """Unmark the constraint of a later start ``w > v`` that the end of ``v``'s trace is
+    (see :func:`_trace_rows`)."""
+    dim = 2 * n
+    for w in range(v + 1, pending.shape[0]):
+        if start_key[w] != end_key:
+            continue
+        start = x0[w].reshape(n, 2)
+        if _match_kernel(start, end, species, tol2, perm):
+            sides = np.arange(sides_mirrored.shape[0])
+        elif mirror and _match_kernel(mirrored0[w], end, species, tol2, perm):
+            sides = sides_mirrored  # the end is the start's mirror image
+        else:
+            continue
+        table = _relabel(pair_index, pi, pj, perm, sides, n, n_pairs, size)
+        for c in range(dim):
+            mapped[c] = table[rows[c]]
+        mapped.sort()
+        for c in range(dim):
+            if mapped[c] != active[w, c]:
+                return
+        far = table[add]
+        for c in range(dim):
+            if active[w, c] == far:
+                pending[w, c] = False
+        return
 
 
 @jit

@@ -170,6 +170,8 @@ class Walker:
         self.dead_ends: list = []     # DeadEnd, in the order they were met
         self.key = VertexKeys(scene, self.ceiling, self.mirror)
         self.kind_counts = Counter()  # vertices found, by kind
+        self.client_traces = 0        # traces the walker made itself (process, or a
+                                      # trace a batch left out)
         self._species = np.ascontiguousarray(scene.species, dtype=np.int64)
         self._kernel_geometry = (g.pair_index.astype(np.int64), g.arrays.pi.astype(np.int64),
                                  g.arrays.pj.astype(np.int64),
@@ -270,7 +272,8 @@ class Walker:
 
     # --- processing -----------------------------------------------------------------------
     def process_batch(self, batch: TraceBatch, max_vertices: int | None = None) -> bool:
-        """Process the vertices of ``batch`` (from ``next_vertex``, its first) with its traces.
+        """Process the vertices of ``batch`` (from ``next_vertex``, its first) with its traces;
+        a constraint the batch has no trace of is traced here (``client_traces``).
 
         Returns False, leaving the vertex at hand unprocessed, when a new vertex would make
         more than ``max_vertices``; vertices found before that stay.
@@ -278,9 +281,17 @@ class Walker:
         if batch.first_vertex != self.next_vertex:
             raise ValueError(f"batch: starts at vertex {batch.first_vertex}, the walk at "
                              f"{self.next_vertex}")
-        status, _ = self._merge(batch, max_vertices)
-        if status == kernel.MISSING:
-            raise ValueError("batch: a constraint to trace has no trace in it")
+        status, missing = self._merge(batch, max_vertices)
+        while status == kernel.MISSING:  # a trace the task left out: vertex a here, its way
+            a = self.next_vertex
+            traces = {int(batch.dropped[r]): batch.trace(r)
+                      for r in np.flatnonzero(batch.source == a)}
+            keys = {int(batch.dropped[r]): int(batch.key[r])
+                    for r in np.flatnonzero(batch.source == a)}
+            if not self.process(traces, keys=keys, max_vertices=max_vertices):
+                return False
+            status, missing = (self._merge(batch, max_vertices)
+                               if self.next_vertex < batch.end_vertex else (kernel.DONE, -1))
         return status == kernel.DONE
 
     def process(self, traces=None, tracer=None, max_vertices: int | None = None,
@@ -308,6 +319,7 @@ class Walker:
             if missing not in traces:
                 traces = {**traces, missing: tracer(self.scene, self.vertices[a], missing,
                                                     self.ceiling)}
+                self.client_traces += 1
             given = [missing]
 
     def _end_key(self, trace, key):
