@@ -239,7 +239,8 @@ class Exploration:
     def _carry(self):
         """Soften every vertex not yet carried, join the catalog in id order; then every
         degenerate point (a seed or a trace's end where more than 2n constraints close: the soft
-        disks resolve what the hard limit cannot), in the order met.
+        disks resolve what the hard limit cannot), in the order met. Commits when due (the
+        vertices carried so far) and stops on a signal.
 
         Every vertex, not only the minima of the hard limit: at a finite gamma a state may lie
         next to a vertex whose balance needs a negative force, and the carry of that vertex can
@@ -274,14 +275,19 @@ class Exploration:
                 state, _ = self.catalog.add_explored(positions, rattlers, eigenvalues, key)
             if vid >= 0:
                 self.vertex_state[vid] = state
+                self.info["n_carried"] = vid + 1  # jobs merge in id order
             elif self.dead_end_state[-1 - vid] < 0:
                 self.dead_end_state[-1 - vid] = state
             elif state >= 0 and state not in self._reached:
                 record.append(state)
             if state >= 0:
                 self._reached.add(state)
-        self.info["n_carried"] = len(w.vertices)
-        self.info["n_carried_dead_ends"] = len(w.dead_ends)
+            self._maybe_commit()
+            if self.interrupted:
+                break
+        else:
+            self.info["n_carried"] = len(w.vertices)
+            self.info["n_carried_dead_ends"] = len(w.dead_ends)
         self._report("carry")
         self.commit()
 

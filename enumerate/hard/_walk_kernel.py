@@ -43,10 +43,11 @@ class WalkTables:
     """The walk's arrays, grown by doubling: vertices, their marks, their mirror symmetries,
     the key and energy indexes, and the edges.
 
-    Rows beyond ``counts[N_VERTICES]`` (``counts[N_EDGES]``, ...) are capacity. Bytes a
-    vertex: ``(2n) * 2 * 8`` for its positions and forces, ``(2n) * (4 + 8)`` for its active
-    constraints and marks, 41 for kind, energy, key and the two index links, and about 100
-    for its entries in the two typed dictionaries.
+    Rows beyond ``counts[N_VERTICES]`` (``counts[N_EDGES]``, ...) are capacity, at most as
+    many again as the rows used. Bytes a vertex: ``2n * 8`` each for its positions, their
+    mirror image, its forces and its marks, ``2n * 4`` for its active constraints, 41 for its
+    kind, energy, key, index links and symmetry row (:meth:`row_bytes`: 617 at N = 8), and an
+    entry or less in each of the two typed dictionaries; 40 bytes an edge.
     """
 
     def __init__(self, n: int, size: int):
@@ -94,6 +95,13 @@ class WalkTables:
             self.edges = _grown(self.edges, cap)
             self.edge_length = _grown(self.edge_length, cap)
             self._edge_capacity = cap
+
+    def row_bytes(self) -> int:
+        """Bytes a vertex row takes in the arrays (the dictionaries and capacity aside)."""
+        names = ("positions", "mirrored", "active", "forces", "kind", "energy", "key",
+                 "next_key", "next_level", "symmetric", "traced")
+        return sum(getattr(self, name).itemsize * int(np.prod(getattr(self, name).shape[1:]))
+                   for name in names)
 
     def arrays(self) -> tuple:
         """The tables as the kernels take them."""
