@@ -73,14 +73,21 @@ def both_walks(scene, mirror, max_vertices=None):
 
 @pytest.mark.parametrize("scene, mirror", [
     (Scene(n=4, width=3.0, ratio=1.0), True),    # degenerate and failed dead ends
-    (Scene(n=5, width=3.0, ratio=1.0), False),   # 329 degenerate, 143 failed
-    (Scene(n=5, width=2.65), True),              # the walked series
+    pytest.param(Scene(n=5, width=3.0, ratio=1.0), False,  # 329 degenerate, 143 failed
+                 marks=pytest.mark.slow),
 ])
 def test_the_compiled_merge_is_the_plain_walkers(scene, mirror):
     plain, stepped, batched = both_walks(scene, mirror)
     assert plain.closed and len(plain.vertices) > 50
     if scene.ratio == 1.0:
         assert {d.status for d in plain.dead_ends} == {"degenerate", "failed"}
+    assert_same_walk(plain, stepped)
+    assert_same_walk(plain, batched)
+
+
+def test_the_compiled_merge_is_the_plain_walkers_on_the_walked_series(walked_n5):
+    plain, stepped, batched = walked_n5
+    assert plain.closed and len(plain.vertices) == 2686
     assert_same_walk(plain, stepped)
     assert_same_walk(plain, batched)
 
@@ -130,8 +137,8 @@ def test_the_compiled_merge_is_the_plain_walkers_at_n6():
 
 @pytest.fixture(scope="module")
 def walked_n5():
-    plain, stepped, _ = both_walks(Scene(n=5, width=2.65), True)
-    return plain, stepped
+    """The three walks of N = 5 at width 2.65 (the walked series), mirror images one."""
+    return both_walks(Scene(n=5, width=2.65), True)
 
 
 def _same_lookup(plain, compiled, query):
@@ -168,7 +175,7 @@ def _neighbours(scene, vertex, rng):
 
 
 def test_the_look_up_finds_what_the_plain_one_finds(walked_n5, rng):
-    plain, compiled = walked_n5
+    plain, compiled, _ = walked_n5
     scene = plain.scene
     outcomes = set()
     for vid in range(0, len(plain.vertices), 37):

@@ -26,7 +26,9 @@ __all__ = ["walk_costs", "WALK_SCENES", "PROJECTED_WORKERS"]
 WALK_SCENES = {"n5": dict(n=5, width=2.65), "n7": dict(n=7, width=2.65)}
 #: Worker counts of the projection.
 PROJECTED_WORKERS = (1, 2, 8, 64)
-#: Edges a trace task holds (the command line's default ``--chunk``).
+#: Edges a recorded trace task holds: the tasks of docs/benchmarks.md's tables (``explore``
+#: takes 2048 by default; a task's size changes how many of its traces the merge throws
+#: away, which the cost an edge merged includes).
 CHUNK = 512
 
 

@@ -268,6 +268,7 @@ class Exploration:
         # a dead end's state is the first MS state of its jobs; the committed record keeps the
         # states its other bases were the first to reach
         record = self.info.setdefault(FIRST_REACH["degenerate"], [])
+        merged = 0
         for vid, converged, stable, positions, rattlers, eigenvalues, key in \
                 self._map(carry_task, jobs, self.mirror, chunk=CARRY_CHUNK):
             state = CARRIED_NOT_MS
@@ -282,9 +283,11 @@ class Exploration:
                 record.append(state)
             if state >= 0:
                 self._reached.add(state)
-            self._maybe_commit()
-            if self.interrupted:
-                break
+            merged += 1
+            if merged % CARRY_CHUNK == 0:  # a task's results merged: a commit when due
+                self._maybe_commit()
+                if self.interrupted:
+                    break
         else:
             self.info["n_carried"] = len(w.vertices)
             self.info["n_carried_dead_ends"] = len(w.dead_ends)

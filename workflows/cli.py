@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the saddle search (the catalog is then not closed under it)")
     e.add_argument("--no-escape", action="store_true", help="skip the escape moves")
     e.add_argument("--no-gamma-star", action="store_true", help="skip gamma* of the states")
-    e.add_argument("--chunk", type=_int, help="edge traces per Dask task (default 512)")
+    e.add_argument("--chunk", type=_int, help="edge traces per Dask task (default 2048)")
     _run_options(e)
 
     s = sub.add_parser("states", help="the catalog of STORE as a table")

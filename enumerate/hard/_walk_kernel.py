@@ -6,7 +6,7 @@ runs here, one compiled call for a whole task's traces, with no Python object pe
 Its rules are the plain walker's, step for step (the tests keep that walker as the oracle):
 
 * a trace's end is looked up among the vertices with its key (:func:`._symmetry.vertex_key`),
-  in id order, a vertex of energy within ``SAME_ENERGY`` compared by :func:`_match` with the
+  in id order, a vertex of energy within ``SAME_ENERGY`` compared by ``_match_kernel`` with the
   end and then with its mirror image; without a hit there, among the other vertices of
   nearly its energy (one that matches in positions but not in active set);
 * a vertex's constraint is *traced* once an edge or a dead end holds it, and so is its image
@@ -41,22 +41,21 @@ N_VERTICES, N_EDGES, N_SYMMETRIC, N_TRACES, NEXT_VERTEX = range(5)
 
 class WalkTables:
     """The walk's arrays, grown by doubling: vertices, their marks, their mirror symmetries,
-    the key and energy indexes, and the edges.
+    the key and energy indexes (open addressing over two arrays, at most half full), and the
+    edges.
 
     Rows beyond ``counts[N_VERTICES]`` (``counts[N_EDGES]``, ...) are capacity, at most as
     many again as the rows used. Bytes a vertex: ``2n * 8`` each for its positions, their
     mirror image, its forces and its marks, ``2n * 4`` for its active constraints, 41 for its
-    kind, energy, key, index links and symmetry row (:meth:`row_bytes`: 617 at N = 8), and an
-    entry or less in each of the two typed dictionaries; 40 bytes an edge.
+    kind, energy, key, index links and symmetry row (:meth:`row_bytes`: 617 at N = 8), and up
+    to 64 in the two indexes; 40 bytes an edge.
     """
 
     def __init__(self, n: int, size: int):
-        import numba
-
         self.n, self.size = n, size
         self.counts = np.zeros(5, dtype=np.int64)
-        self.key_head = numba.typed.Dict.empty(numba.types.int64, numba.types.int64)
-        self.level_head = numba.typed.Dict.empty(numba.types.int64, numba.types.int64)
+        self.key_head = _empty_index(64)    # vertex key -> the last vertex with it
+        self.level_head = _empty_index(64)  # energy level -> the last vertex at it
         self._vertex_capacity = self._edge_capacity = self._symmetric_capacity = 0
         self.positions = np.zeros((0, n, 2))
         self.mirrored = np.zeros((0, n, 2))  # the mirror image of each vertex's positions
@@ -84,6 +83,10 @@ class WalkTables:
                          "next_key", "next_level", "symmetric", "traced"):
                 setattr(self, name, _grown(getattr(self, name), cap))
             self._vertex_capacity = cap
+        if 2 * need > self.key_head.shape[1]:  # each index at most half full
+            size = 1 << int(4 * need - 1).bit_length()
+            self.key_head = _rehashed(self.key_head, size)
+            self.level_head = _rehashed(self.level_head, size)
         need = int(c[N_SYMMETRIC]) + vertices
         if need > self._symmetric_capacity:
             cap = max(need, 2 * self._symmetric_capacity, 16)
@@ -111,6 +114,19 @@ class WalkTables:
                 self.edge_length)
 
 
+def _empty_index(slots):
+    """An index of ``slots`` (a power of 2) empty slots: row 0 the keys, row 1 the heads."""
+    out = np.empty((2, slots), dtype=np.int64)
+    out[1] = -1
+    return out
+
+
+def _rehashed(index, slots):
+    out = _empty_index(slots)
+    _reinsert(index, out)
+    return out
+
+
 def _grown(array, rows):
     out = np.zeros((rows,) + array.shape[1:], dtype=array.dtype)
     out[:array.shape[0]] = array
@@ -118,6 +134,26 @@ def _grown(array, rows):
 
 
 # --- kernels -------------------------------------------------------------------------------
+
+@jit
+def _slot(index, key):
+    """The slot of ``key`` in an open-addressing index (linear probing, a multiplicative
+    hash): where it is, or the empty slot where it goes."""
+    mask = index.shape[1] - 1
+    i = np.int64((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(33)) & mask
+    while index[1, i] >= 0 and index[0, i] != key:
+        i = (i + 1) & mask
+    return i
+
+
+@jit
+def _reinsert(old, new):
+    for i in range(old.shape[1]):
+        if old[1, i] >= 0:
+            j = _slot(new, old[0, i])
+            new[0, j], new[1, j] = old[0, i], old[1, i]
+
+
 
 @jit
 def _position(active_row, k):
@@ -144,7 +180,7 @@ def _mark(tables, vid, k, outcome):
 @jit
 def _chain(head, start_key, links, out, count):
     """Append the ids on the linked list of ``start_key`` to ``out[count:]``; the new count."""
-    vid = head[start_key] if start_key in head else np.int64(-1)
+    vid = head[1, _slot(head, start_key)]
     while vid >= 0:
         if count == out.shape[0]:
             grown = np.empty(2 * out.shape[0], dtype=np.int64)
@@ -214,11 +250,13 @@ def _add(tables, positions_q, mirrored_q, active_q, forces_q, kind_q, energy_q, 
     kind[vid] = kind_q
     energy[vid] = energy_q
     key[vid] = key_q
-    next_key[vid] = key_head[key_q] if key_q in key_head else -1
-    key_head[key_q] = vid
+    i = _slot(key_head, key_q)
+    next_key[vid] = key_head[1, i]
+    key_head[0, i], key_head[1, i] = key_q, vid
     level = np.int64(math.floor(energy_q / SAME_ENERGY))
-    next_level[vid] = level_head[level] if level in level_head else -1
-    level_head[level] = vid
+    i = _slot(level_head, level)
+    next_level[vid] = level_head[1, i]
+    level_head[0, i], level_head[1, i] = level, vid
     traced[vid] = UNTRACED
     symmetric[vid] = -1
     perm = np.empty(n, dtype=np.int64)
