@@ -33,7 +33,8 @@ from ._constraints import GAP_TOL, RANK_TOL, constraint_labels, constraints, def
 from ._seeds import deposit_hard, seed_from_packing, seed_vertex
 from ._symmetry import MATCH_TOL, VertexKeys
 from ._tracer import Trace, trace_edge
-from ._vertex import FORCE_TOL, VERTEX_KINDS, Vertex, classify_vertex, vertex_forces, vertex_from_positions
+from ._vertex import (FORCE_TOL, VERTEX_KINDS, Vertex, classify_vertex, vertex_forces,
+                      vertex_from_positions)
 from ._trace_batch import TraceBatch, TraceJobs, trace_batch, trace_jobs
 from ._walk import DeadEnd, Edge, Walk, Walker, walk
 

@@ -47,8 +47,8 @@ class WalkTables:
     Rows beyond ``counts[N_VERTICES]`` (``counts[N_EDGES]``, ...) are capacity, at most as
     many again as the rows used. Bytes a vertex: ``2n * 8`` each for its positions, their
     mirror image, its forces and its marks, ``2n * 4`` for its active constraints, 41 for its
-    kind, energy, key, index links and symmetry row (:meth:`row_bytes`: 617 at N = 8), and up
-    to 64 in the two indexes; 40 bytes an edge.
+    kind, energy, key, index links and symmetry row (:meth:`row_bytes`: 617 at N = 8), and 32
+    to 256 in the two indexes (2 to 8 slots of 16 bytes a vertex in each); 40 bytes an edge.
     """
 
     def __init__(self, n: int, size: int):
@@ -278,7 +278,8 @@ def find_vertex(counts, key_head, level_head, positions, mirrored, active, force
                 query, mirrored_query, energy_q, key_q, species, mirror, pair_index, pi, pj,
                 sides_mirrored, n, n_pairs, size):
     """(vid, constraint table from the query's indices to the vertex's), or (-1, empty)."""
-    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy, key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
+    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy,
+              key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
     geometry = (pair_index, pi, pj, sides_mirrored, n, n_pairs, size)
     perm = np.empty(n, dtype=np.int64)
     vid, was_mirrored = _find(tables, query, mirrored_query, energy_q, key_q, species, mirror,
@@ -303,7 +304,8 @@ def add_vertex(counts, key_head, level_head, positions, mirrored, active, forces
                positions_q, mirrored_q, active_q, forces_q, kind_q, energy_q, key_q, species,
                mirror, pair_index, pi, pj, sides_mirrored, n, n_pairs, size):
     """:func:`_add` for Python (a seed, a restored vertex)."""
-    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy, key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
+    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy,
+              key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
     geometry = (pair_index, pi, pj, sides_mirrored, n, n_pairs, size)
     return _add(tables, positions_q, mirrored_q, active_q, forces_q, kind_q, energy_q, key_q,
                 species, mirror, geometry)
@@ -314,7 +316,9 @@ def mark(counts, key_head, level_head, positions, mirrored, active, forces, kind
          next_key, next_level, symmetric, traced, mirror_table, edges, edge_length, vid, k,
          outcome):
     """:func:`_mark` for Python (a restored dead end)."""
-    _mark((counts, key_head, level_head, positions, mirrored, active, forces, kind, energy, key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length), vid, k, outcome)
+    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy,
+              key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
+    _mark(tables, vid, k, outcome)
 
 
 @jit
@@ -322,7 +326,8 @@ def restore_edges(counts, key_head, level_head, positions, mirrored, active, for
                   energy, key, next_key, next_level, symmetric, traced, mirror_table, edges,
                   edge_length, first):
     """Mark both ends of the edges from ``first`` on (a restored walk)."""
-    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy, key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
+    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy,
+              key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
     for e in range(first, counts[N_EDGES]):
         _mark(tables, edges[e, 0], edges[e, 1], e)
         _mark(tables, edges[e, 2], edges[e, 3], e)
@@ -344,7 +349,8 @@ def merge_batch(counts, key_head, level_head, positions, mirrored, active, force
     vertex in positions but not in active set). Returns (how it ended, dead ends written,
     and for ``MISSING`` the constraint without a trace).
     """
-    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy, key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
+    tables = (counts, key_head, level_head, positions, mirrored, active, forces, kind, energy,
+              key, next_key, next_level, symmetric, traced, mirror_table, edges, edge_length)
     geometry = (pair_index, pi, pj, sides_mirrored, n_disks, n_pairs, size)
     n = n_disks
     n_dead = 0
