@@ -26,6 +26,7 @@ def test_speed_table_has_every_scene():
         assert any(re.match(rf"\s+{n}\s+[\d.]+\s+[\d.]+\s+[\d.]+x", line) for line in lines), n
 
 
+@pytest.mark.slow  # every stage of a trial timed, and the step costs: 46 s on a new machine
 def test_stage_and_step_tables():
     lines, say = collect()
     bench.stages(trials=10, repeats=1, say=say)

@@ -367,6 +367,7 @@ def test_worker_count_and_chunk_size_do_not_change_the_store(explored_n3, tmp_pa
     assert_same_store(path, one)
 
 
+@pytest.mark.slow  # a scheduler and two workers started by hand: 31 s
 def test_an_external_scheduler_with_two_workers_gives_the_same_store(explored_n3, tmp_path, env):
     path, _ = explored_n3
     with external_cluster(tmp_path, env) as address:
