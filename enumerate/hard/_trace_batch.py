@@ -17,11 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import jit
-from ._constraints import GAP_TOL, RANK_TOL, all_gaps, gap_rows, geometry, side_constraint
+from ._constraints import GAP_TOL, RANK_TOL, all_gaps, gap_rows, geometry
 from ._symmetry import MATCH_TOL, _graph_key, _match_kernel, _relabel, _side_images, side_colours
 from ._walk_kernel import UNTRACED
 from ._tracer import SETTINGS, VERTEX, Trace, _trace_kernel, trace_with_flags
-from ._vertex import FORCE_TOL, VERTEX_KINDS, Vertex
+from ._vertex import VERTEX_KINDS, Vertex, classify_vertices
 
 __all__ = ["TraceJobs", "TraceBatch", "trace_batch", "pack_traces", "trace_jobs",
            "TRACE_STATUS"]
@@ -181,7 +181,7 @@ def trace_batch(scene, ceiling: float, mirror: bool, jobs: TraceJobs) -> TraceBa
         if vertex.size:
             f = np.linalg.solve(np.transpose(jac[vertex], (0, 2, 1)), geom.grad_energy)
             forces[vertex] = f
-            kind[vertex] = _kinds(f, rows[vertex], n)
+            kind[vertex] = classify_vertices(f, rows[vertex], n)
             status[vertex] = 0
             for r in vertex:
                 energy[r] = float(scene.masses @ x[r].reshape(-1, 2)[:, 1])
@@ -205,16 +205,6 @@ def _mirrored(scene, positions):
     """The mirror images (k, n, 2) of start positions (k, n, 2)."""
     return np.ascontiguousarray(scene.cell.images(np.asarray(positions, dtype=np.float64),
                                                   True)[1])
-
-
-def _kinds(forces, active, n):
-    """:func:`._vertex.classify_vertex` of stacked vertices, as codes of ``VERTEX_KINDS``."""
-    tol = FORCE_TOL * np.abs(forces).max(axis=1, keepdims=True)
-    out = np.where((forces <= tol).any(axis=1), VERTEX_KINDS.index("marginal"),
-                   VERTEX_KINDS.index("ms"))
-    out = np.where((forces < -tol).any(axis=1), VERTEX_KINDS.index("unstable"), out)
-    ceiling = (active >= side_constraint(n, "ceiling", 0)).any(axis=1)
-    return np.where(ceiling, VERTEX_KINDS.index("ceiling"), out).astype(np.int8)
 
 
 @jit

@@ -14,7 +14,7 @@ import numpy as np
 from ._constraints import GAP_TOL, NEWTON_TOL, RANK_TOL, geometry, side_constraint
 
 __all__ = ["Vertex", "vertex_forces", "classify_vertex", "vertex_from_positions", "FORCE_TOL",
-           "VERTEX_KINDS"]
+           "VERTEX_KINDS", "classify_vertices"]
 
 #: The kinds of vertex (:func:`classify_vertex`), in the order of their stored codes.
 VERTEX_KINDS = ("ms", "marginal", "unstable", "ceiling")
@@ -69,13 +69,20 @@ def classify_vertex(forces, active, n: int, force_tol: float = FORCE_TOL) -> str
     A ceiling contact makes it ``"ceiling"``; else a force below ``-force_tol * max|f|`` makes it
     ``"unstable"``, a force within that of zero ``"marginal"``, and all forces above it ``"ms"``.
     """
-    if any(k >= side_constraint(n, "ceiling", 0) for k in active):
-        return "ceiling"
+    codes = classify_vertices(np.asarray(forces)[None], np.asarray(active)[None], n, force_tol)
+    return VERTEX_KINDS[int(codes[0])]
+
+
+def classify_vertices(forces, active, n: int, force_tol: float = FORCE_TOL) -> np.ndarray:
+    """:func:`classify_vertex` of stacked vertices (forces and active constraints (k, 2n)),
+    as codes of :data:`VERTEX_KINDS` (int8)."""
     forces = np.asarray(forces)
-    tol = force_tol * np.abs(forces).max()
-    if (forces < -tol).any():
-        return "unstable"
-    return "marginal" if (forces <= tol).any() else "ms"
+    tol = force_tol * np.abs(forces).max(axis=1, keepdims=True)
+    out = np.where((forces <= tol).any(axis=1), VERTEX_KINDS.index("marginal"),
+                   VERTEX_KINDS.index("ms"))
+    out = np.where((forces < -tol).any(axis=1), VERTEX_KINDS.index("unstable"), out)
+    ceiling = (np.asarray(active) >= side_constraint(n, "ceiling", 0)).any(axis=1)
+    return np.where(ceiling, VERTEX_KINDS.index("ceiling"), out).astype(np.int8)
 
 
 def make_vertex(geom, x, active, gaps, jac):
